@@ -191,6 +191,11 @@ def _build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--distance", type=float, default=5000.0, metavar="M", help="waypoint distance (m, default 5000)")
     simulate.add_argument("--noise", type=float, default=None, metavar="SIGMA", help="velocity noise sigma (m/s; default 0 for fig6, 0.02 for fig7)")
     simulate.add_argument("--vcrit", type=float, default=None, metavar="MS", help="override V_crit of the controller(s) (m/s; 'inf' = heading control)")
+    simulate.add_argument(
+        "--gains", type=Path, metavar="FILE",
+        help="controller gains (.toml/.json) over the closed-loop defaults (PIPELINE_GAINS: tau_blend = 5 s; "
+        "0 = the paper's blend); j33, sigma_r, dt and v_crit always come from the boat and the scenario",
+    )
     simulate.add_argument("--seed", type=int, default=0, metavar="N", help="sensor noise seed (default 0)")
     simulate.add_argument("--plot", type=Path, metavar="PNG", help="trajectories (Fig. 6) and course/heading/rudder time series (Fig. 7)")
     simulate.add_argument("--log", type=Path, metavar="CSV", help="control log replayable by the exported C demo (one file per controller: NAME-CONTROLLER.csv when several)")
@@ -212,6 +217,11 @@ def _build_parser() -> argparse.ArgumentParser:
     mission.add_argument("--start", type=_lat_lon, metavar="LAT,LON", help="start position")
     mission.add_argument("--goal", type=_lat_lon, metavar="LAT,LON", help="goal position")
     mission.add_argument("--depart", type=_utc_time, metavar="ISO8601", help="departure, UTC (default: the forecast's first time)")
+    mission.add_argument(
+        "--gains", type=Path, metavar="FILE",
+        help="controller gains (.toml/.json) over the closed-loop defaults (PIPELINE_GAINS); "
+        "j33, sigma_r, dt and v_crit always come from the boat and the mission",
+    )
     mission.add_argument("--nodes", type=int, default=1000, metavar="N", help="roadmap nodes (default 1000)")
     mission.add_argument("--seed", type=int, default=0, metavar="N", help="roadmap seed (default 0)")
     mission.add_argument("--out", type=Path, metavar="DIR", help="write route.gpx, track.gpx (sailed), control_log.csv and plots here")
@@ -627,6 +637,7 @@ def _simulate_figure(args: argparse.Namespace) -> int:
         vcrit_ms=args.vcrit,
         seed=args.seed,
         params=_load_boat_params(args.params),
+        gains=_load_closed_loop_gains(args.gains),
     )
     files = []
     if args.log is not None:
@@ -706,6 +717,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         out_dir=args.out,
         nodes=args.nodes,
         seed=args.seed,
+        gains=_load_closed_loop_gains(args.gains),
     )
     progress.done()
     report = result.to_dict()
@@ -822,6 +834,18 @@ def _load_boat_params(path: Path | None):
     if not path.is_file():
         raise UsageError(f"boat parameter file not found: {path}")
     return BoatParams.from_file(path)
+
+
+def _load_closed_loop_gains(path: Path | None):
+    """Gains of ``--gains``: the file's keys over the closed-loop defaults; None without a file."""
+    from sailopt.control import ControllerGains
+    from sailopt.pipeline import PIPELINE_GAINS
+
+    if path is None:
+        return None
+    if not path.is_file():
+        raise UsageError(f"gains file not found: {path}")
+    return ControllerGains.from_file(path, base=PIPELINE_GAINS)
 
 
 def _finite_or_none(value: float) -> float | None:

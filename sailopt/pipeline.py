@@ -41,7 +41,7 @@ Scenario set-up (the paper gives no bearing, gains or initial state; our choices
 * No tacking corridor (:data:`PIPELINE_LOCAL_PARAMS` with ``corridor_half_width_m=None``): the reference is
   the potential field's minimiser, i.e. the live bearing to the waypoint on a reach, as in the
   paper (a 50 m corridor would cap the heading controller's crosstrack and hide the effect).
-* Gains: :data:`PIPELINE_GAINS` (two changes from the defaults, justified there) with J33 and
+* Gains: :data:`PIPELINE_GAINS` (three changes from the defaults, justified there) with J33 and
   σ_r of the simulated boat and ``dt`` = the control period; only ``v_crit`` differs between
   controllers (:data:`SCENARIO_CONTROLLERS`). The switching controller of Fig. 7 uses
   V_crit = :data:`SWITCHING_VCRIT_FRACTION` x the polar speed sailed on the leg (at the beat
@@ -51,9 +51,10 @@ Scenario set-up (the paper gives no bearing, gains or initial state; our choices
   the heading controller's -4.4°). Scaling with the cruising speed keeps the boat below V_crit
   during the first seconds (the low-speed phase where the velocity's direction is noise) and
   fully in course control at cruise (the blend, λ = 10 s/m, is 88 % course 0.2 m/s above
-  V_crit). It does not make the switching controller's early rudder calmer than pure course
-  control everywhere: on a close reach in >= 6 m/s of wind it is not (README, "Reproducing the
-  paper", which gives the measured cause).
+  V_crit). With the paper's blend the switching controller's early rudder is not calmer than
+  pure course control on close reaches from 5-6 m/s of wind; the lagged blend of
+  :data:`PIPELINE_GAINS` (``tau_blend``) makes it so from 3 to 8 m/s (README, "Reproducing the
+  paper", which gives the measured cause and table).
 * Metrics: ``max_crosstrack_m`` is the largest distance of the true track from the line start
   -> waypoint; ``final_*_err_deg`` are the mean of ``course - gamma_r`` and ``psi - gamma_r``
   (true course and heading) over :data:`FINAL_WINDOW_S` before :data:`TRANSIENT_S` (near the
@@ -363,7 +364,7 @@ class HeldWind:
         return self._value
 
 
-PIPELINE_GAINS = ControllerGains(delta_max=math.radians(20.0), tau_dv=1.0)
+PIPELINE_GAINS = ControllerGains(delta_max=math.radians(20.0), tau_dv=1.0, tau_blend=5.0)
 """Default gains of the closed loop: :class:`ControllerGains` defaults except
 
 * ``delta_max`` = 20°: eq. (3)'s ``sin 2 delta_r`` holds to 3 % up to 20° on the simulated
@@ -374,6 +375,13 @@ PIPELINE_GAINS = ControllerGains(delta_max=math.radians(20.0), tau_dv=1.0)
 * ``tau_dv`` = 1 s: with Fig. 7's 0.02 m/s velocity noise the default 0.5 s filter leaves a
   9-12° standard deviation of rudder noise on the course controllers at cruise (and their drag
   costs 10-20 % of speed); 1 s halves it (4.6-5.1°) for 1 s of lag on V̇.
+* ``tau_blend`` = 5 s (not in the paper, whose law is ``tau_blend = 0``): the blend weight rises
+  towards sig(V_long − V_crit) with this time constant and drops with it at once. With the
+  paper's instantaneous blend, a boat gathering way passes V_crit within a second, and the
+  blend's feed-forward ω_γ turns the reference by the drift angle (12-16°) in that second: a
+  full rudder swing, more rudder travel than pure course control's noise in 5-8 m/s of wind.
+  5 s is just above the yaw loop's settling time (~4.3 s, poles at -0.94 ± 0.67j s⁻¹), so the
+  reference moves no faster than the loop follows (README, "Reproducing the paper").
 
 J33, σ_r, ``dt`` and V_crit are always set from the boat, the control period and the scenario."""
 

@@ -270,6 +270,29 @@ def test_simulate_fig6_course_beats_heading_on_crosstrack(capsys):
     assert all(run["reached"] for run in runs.values())
 
 
+def test_simulate_gains_file_overrides_the_closed_loop_defaults(tmp_path, capsys):
+    import dataclasses
+
+    from sailopt.pipeline import PIPELINE_GAINS, run_scenario
+
+    paper = tmp_path / "paper.toml"
+    paper.write_text("tau_blend = 0.0\n")
+    argv = ("simulate", "--scenario", "fig7", "--controller", "switching", "--distance", "300")
+    default = run_json(capsys, *argv)["controllers"]["switching"]
+    report = run_json(capsys, *argv, "--gains", str(paper))["controllers"]["switching"]
+    expected = run_scenario(
+        "fig7", ["switching"], distance_m=300.0, gains=dataclasses.replace(PIPELINE_GAINS, tau_blend=0.0)
+    ).runs["switching"]
+    assert report["rudder_tv_first5s_rad"] == pytest.approx(expected.rudder_tv_first5s_rad, rel=1e-12)
+    assert report["rudder_tv_first5s_rad"] > default["rudder_tv_first5s_rad"]  # the paper's blend is busier
+    bad = tmp_path / "bad.toml"
+    bad.write_text("tau_blend = -1.0\n")
+    assert exit_code([*argv, "--gains", str(bad)]) == 2
+    assert "tau_blend" in capsys.readouterr().err
+    assert exit_code([*argv, "--gains", str(tmp_path / "missing.toml")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
 def test_simulate_rejects_a_controller_the_scenario_lacks(capsys):
     assert exit_code(["simulate", "--scenario", "fig6", "--controller", "switching"]) == 2
     assert "switching" in capsys.readouterr().err

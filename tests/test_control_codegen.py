@@ -32,9 +32,9 @@ from sailopt.errors import CodegenError
 finite = st.floats(-4.0, 4.0)
 measurement_strategy = st.fixed_dictionaries({n: finite for n in MEASUREMENT_NAMES})
 special = st.sampled_from([0.0, math.nan, math.inf, -math.inf, 1e-300, 1e300])
-state_strategy = st.lists(st.floats(-2.0, 2.0), min_size=5, max_size=5).flatmap(
-    lambda s: st.sampled_from([0.0, 1.0]).map(lambda h: [*s, h])
-)
+state_strategy = st.tuples(
+    st.lists(st.floats(-2.0, 2.0), min_size=5, max_size=5), st.floats(0.0, 1.0), st.sampled_from([0.0, 1.0])
+).map(lambda s: [*s[0], s[1], s[2]])
 gains_strategy = st.builds(
     ControllerGains,
     k_omega_d=st.floats(0.1, 3.0),
@@ -45,6 +45,7 @@ gains_strategy = st.builds(
     v_crit=st.sampled_from([0.5, 1.3, -1e3, math.inf]),
     eps=st.floats(0.05, 0.5),
     dt=st.floats(0.01, 0.2),
+    tau_blend=st.sampled_from([0.0, 0.5, 5.0]),
     anti_windup=st.booleans(),
 )
 

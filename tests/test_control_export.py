@@ -205,6 +205,10 @@ def test_gains_file_partial_and_unknown_keys(tmp_path):
         ControllerGains.from_file(tmp_path / "missing.toml")
     with pytest.raises(ControllerConfigError, match="kp_typo"):
         export_controller(tmp_path / "x", tmp_path / "u.json")
+    # With a base, absent keys keep the base's values instead of the defaults.
+    base = ControllerGains(k_d=2.5, tau_blend=5.0)
+    g = ControllerGains.from_file(tmp_path / "p.toml", base=base)
+    assert g.k_p == 2.0 and g.v_crit == math.inf and g.k_d == 2.5 and g.tau_blend == 5.0
 
 
 @pytest.mark.parametrize(
@@ -220,12 +224,19 @@ def test_gains_file_partial_and_unknown_keys(tmp_path):
         ("j33", "33"),
         ("v_min", 1.5),
         ("lam", True),
+        ("tau_blend", -0.1),
+        ("tau_blend", math.inf),
     ],
 )
 def test_gains_validation(field, value):
     with pytest.raises(ControllerConfigError, match=field):
         ControllerGains(**{field: value})
     assert isinstance(ControllerConfigError("x"), ValueError)
+
+
+def test_tau_blend_zero_is_allowed():
+    assert ControllerGains().tau_blend == 0.0  # the paper's blend by default
+    assert ControllerGains(tau_blend=0.0).tau_blend == 0.0
 
 
 def test_gain_names_match_fields():

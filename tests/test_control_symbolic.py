@@ -53,9 +53,21 @@ def evaluate(x: dict[str, float], gains: ControllerGains):
     )
 
 
-def inputs_at(psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, c_hat=0.0, phi=0.0):
-    """Inputs whose filter state hands the law exactly (dv_long, dv_lat) (no previous sample)."""
+def inputs_at(psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, c_hat=0.0, phi=0.0,
+              blend=None, dt=None):
+    """Inputs whose filter state hands the law exactly (dv_long, dv_lat).
+
+    Without ``blend``: no previous sample (the filter keeps dv; the lagged blend starts at sig).
+    With ``blend`` (and the control period ``dt``): a previous sample V − dt V̇, so the filter
+    returns dv again and the law uses the carried blend weight ``blend``.
+    """
     v_north, v_west = nwu_velocity(psi, v_long, v_lat)
+    if blend is not None:
+        return dict(
+            psi=psi, omega=omega, v_north=v_north, v_west=v_west, phi=phi, gamma_r=gamma_r,
+            omega_r=omega_r, c_hat=c_hat, v_long_prev=v_long - dt * dv_long,
+            v_lat_prev=v_lat - dt * dv_lat, dv_long=dv_long, dv_lat=dv_lat, blend=blend, have_prev=1.0,
+        )
     return dict(
         psi=psi,
         omega=omega,
@@ -69,12 +81,18 @@ def inputs_at(psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, c_ha
         v_lat_prev=0.0,
         dv_long=dv_long,
         dv_lat=dv_lat,
+        blend=0.0,
         have_prev=0.0,
     )
 
 
 class Reference:
-    """Independent NumPy transcription of §III-B/C (paper's sigmoid form, hand-derived ∂χ)."""
+    """Independent NumPy transcription of §III-B/C (paper's sigmoid form, hand-derived ∂χ).
+
+    ``b`` is the carried blend weight of the lagged blend (``tau_blend > 0``): the law uses
+    w = min(b, sig), which rises at (sig − b)/τ and follows sig at once on the way down; with
+    ``b=None`` or ``tau_blend = 0`` it is the paper's w = sig.
+    """
 
     def __init__(self, g: ControllerGains) -> None:
         self.g = g
@@ -82,32 +100,49 @@ class Reference:
     def speed(self, vl, vt):
         return max(math.hypot(vl, vt), self.g.v_min)
 
-    def chi(self, vl, vt):
-        g = self.g
-        sig = 1.0 / (1.0 + math.exp(-g.lam * (vl - g.v_crit)))
-        return float(np.clip(vt / self.speed(vl, vt) * sig, -CHI_MAX, CHI_MAX))
+    def sig(self, vl):
+        return 1.0 / (1.0 + math.exp(-self.g.lam * (vl - self.g.v_crit)))
 
-    def chi_dot(self, vl, vt, dvl, dvt):
+    def lagged(self, vl, b):
+        """True when the carried weight b (< sig) is what the law uses."""
+        return b is not None and self.g.tau_blend > 0 and b <= self.sig(vl)
+
+    def weight(self, vl, b=None):
+        return b if self.lagged(vl, b) else self.sig(vl)
+
+    def chi(self, vl, vt, b=None):
+        return float(np.clip(vt / self.speed(vl, vt) * self.weight(vl, b), -CHI_MAX, CHI_MAX))
+
+    def chi_dot(self, vl, vt, dvl, dvt, b=None):
         """For |v| > v_min and χ unclipped."""
         g = self.g
         s = math.hypot(vl, vt)
-        sig = 1.0 / (1.0 + math.exp(-g.lam * (vl - g.v_crit)))
-        dsig = g.lam * sig * (1.0 - sig)
-        d_vl = -vt * vl / s**3 * sig + vt / s * dsig
-        d_vt = (1.0 / s - vt**2 / s**3) * sig
-        return d_vl * dvl + d_vt * dvt
+        w = self.weight(vl, b)
+        if self.lagged(vl, b):
+            dw_dvl, w_dot = 0.0, (self.sig(vl) - b) / g.tau_blend
+        else:
+            sig = self.sig(vl)
+            dw_dvl, w_dot = g.lam * sig * (1.0 - sig), 0.0
+        d_vl = -vt * vl / s**3 * w + vt / s * dw_dvl
+        d_vt = (1.0 / s - vt**2 / s**3) * w
+        return d_vl * dvl + d_vt * dvt + vt / s * w_dot
 
-    def gamma_tilde(self, psi, vl, vt, gamma_r):
-        chi = self.chi(vl, vt)
+    def blend_next(self, vl, b=None):
+        """Exact step of ḃ = (sig − b)/τ over dt from w, sig held (sig itself for τ = 0)."""
+        sig, tau = self.sig(vl), self.g.tau_blend
+        return sig if tau == 0 else sig + (self.weight(vl, b) - sig) * math.exp(-self.g.dt / tau)
+
+    def gamma_tilde(self, psi, vl, vt, gamma_r, b=None):
+        chi = self.chi(vl, vt, b)
         return psi + math.atan2(chi, math.sqrt(1.0 - chi**2)) - gamma_r
 
-    def omega_gamma(self, vl, vt, dvl, dvt):
-        return self.chi_dot(vl, vt, dvl, dvt) / math.sqrt(1.0 - self.chi(vl, vt) ** 2)
+    def omega_gamma(self, vl, vt, dvl, dvt, b=None):
+        return self.chi_dot(vl, vt, dvl, dvt, b) / math.sqrt(1.0 - self.chi(vl, vt, b) ** 2)
 
-    def omega_d(self, psi, vl, vt, dvl, dvt, gamma_r, omega_r):  # eq. (9)
-        gt = self.gamma_tilde(psi, vl, vt, gamma_r)
+    def omega_d(self, psi, vl, vt, dvl, dvt, gamma_r, omega_r, b=None):  # eq. (9)
+        gt = self.gamma_tilde(psi, vl, vt, gamma_r, b)
         return (
-            -self.omega_gamma(vl, vt, dvl, dvt)
+            -self.omega_gamma(vl, vt, dvl, dvt, b)
             + omega_r
             - self.g.k_omega_d * math.sin(gt) / max(1.0 + math.cos(gt), self.g.eps)
         )
@@ -136,6 +171,7 @@ gains_strategy = st.builds(
     delta_max=st.floats(0.2, 1.5),
     v_min=st.floats(0.01, 0.1),
     tau_dv=st.floats(0.05, 2.0),
+    tau_blend=st.one_of(st.just(0.0), st.floats(0.2, 10.0)),
     anti_windup=st.booleans(),
     j33=st.floats(1.0, 200.0),
     sigma_r=st.floats(1.0, 200.0),
@@ -163,6 +199,7 @@ def inputs_strategy(draw):
         v_lat_prev=v_lat + draw(st.floats(-0.1, 0.1)),
         dv_long=draw(st.floats(-1.0, 1.0)),
         dv_lat=draw(st.floats(-1.0, 1.0)),
+        blend=draw(st.floats(0.0, 1.0)),
         have_prev=draw(st.sampled_from([0.0, 1.0])),
     )
 
@@ -189,13 +226,17 @@ def test_equations_match_numpy_reference(x, g):
     assert diag["dv_long"] == pytest.approx(dvl, rel=1e-10, abs=1e-10)
     assert diag["dv_lat"] == pytest.approx(dvt, rel=1e-10, abs=1e-10)
 
-    assert diag["chi"] == pytest.approx(ref.chi(vl, vt), rel=1e-10, abs=1e-12)
-    assert diag["chi_dot"] == pytest.approx(ref.chi_dot(vl, vt, dvl, dvt), rel=1e-8, abs=1e-10)
-    gt = ref.gamma_tilde(psi, vl, vt, x["gamma_r"])
+    # The carried blend weight is used once a previous sample exists; the first one starts at sig.
+    b = x["blend"] if x["have_prev"] else ref.sig(vl)
+    assert diag["blend"] == pytest.approx(ref.weight(vl, b), rel=1e-12, abs=1e-15)
+    assert state_next["blend"] == pytest.approx(ref.blend_next(vl, b), rel=1e-10, abs=1e-15)
+    assert diag["chi"] == pytest.approx(ref.chi(vl, vt, b), rel=1e-10, abs=1e-12)
+    assert diag["chi_dot"] == pytest.approx(ref.chi_dot(vl, vt, dvl, dvt, b), rel=1e-8, abs=1e-10)
+    gt = ref.gamma_tilde(psi, vl, vt, x["gamma_r"], b)
     assert math.cos(diag["gamma_tilde"]) == pytest.approx(math.cos(gt), abs=1e-10)
     assert math.sin(diag["gamma_tilde"]) == pytest.approx(math.sin(gt), abs=1e-10)
 
-    omega_d = ref.omega_d(psi, vl, vt, dvl, dvt, x["gamma_r"], x["omega_r"])
+    omega_d = ref.omega_d(psi, vl, vt, dvl, dvt, x["gamma_r"], x["omega_r"], b)
     assert diag["omega_d"] == pytest.approx(omega_d, rel=1e-8, abs=1e-10)  # (9)
 
     u = ref.u(diag["omega_d_dot"], gt, x["omega"], omega_d, x["c_hat"])
@@ -218,6 +259,14 @@ def test_equations_match_numpy_reference(x, g):
     assert (state_next["v_long_prev"], state_next["v_lat_prev"]) == pytest.approx((vl, vt))
 
 
+def blend_path(ref: Reference, v_long: float, b: float):
+    """(b(t), kink distance) of the carried blend weight along V_long(t): b + t (sig − b)/τ
+    while it lags (b < sig), constant once w follows sig (b > sig); b is unused for τ = 0."""
+    sig = ref.sig(v_long)
+    rate = (sig - b) / ref.g.tau_blend if ref.g.tau_blend > 0 and b <= sig else 0.0
+    return (lambda t: b + t * rate), abs(sig - b)
+
+
 @COMMON
 @given(
     psi=angle,
@@ -225,14 +274,19 @@ def test_equations_match_numpy_reference(x, g):
     v_lat=st.floats(-0.8, 0.8),
     dv_long=st.floats(-1.0, 1.0),
     dv_lat=st.floats(-1.0, 1.0),
+    b=st.floats(0.0, 1.0),
     g=gains_strategy,
 )
-def test_chi_dot_and_omega_gamma_match_finite_differences(psi, v_long, v_lat, dv_long, dv_lat, g):
-    """χ̇ and ω_γ = d∠γ̄^B/dt (sign!) against central differences along V(t) = V + t V̇."""
+def test_chi_dot_and_omega_gamma_match_finite_differences(psi, v_long, v_lat, dv_long, dv_lat, b, g):
+    """χ̇ and ω_γ = d∠γ̄^B/dt (sign!) against central differences along V(t) = V + t V̇ (and the
+    lagged blend weight along its own rate)."""
     h = 1e-6
+    b_at, kink = blend_path(Reference(g), v_long, b)
+    assume(kink > 1e-3)  # the branch (lagging or following sig) is the same over ±h
 
     def at(t):
-        x = inputs_at(psi, 0.0, v_long + t * dv_long, v_lat + t * dv_lat, dv_long, dv_lat, 0.0, 0.0)
+        x = inputs_at(psi, 0.0, v_long + t * dv_long, v_lat + t * dv_lat, dv_long, dv_lat, 0.0, 0.0,
+                      blend=b_at(t), dt=g.dt)
         return evaluate(x, g)[3]
 
     d0, dp, dm = at(0.0), at(h), at(-h)
@@ -256,19 +310,23 @@ def test_chi_dot_and_omega_gamma_match_finite_differences(psi, v_long, v_lat, dv
     dv_lat=st.floats(-1.0, 1.0),
     gamma_r=angle,
     omega_r=st.floats(-0.3, 0.3),
+    b=st.floats(0.0, 1.0),
     g=gains_strategy,
 )
 def test_omega_d_dot_matches_finite_difference(
-    psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, g
+    psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, b, g
 ):
-    """ω̇_d along ψ̇ = ω, γ̇_r = ω_r, V̇ = dv (ω̇_r = V̈ = 0), by central differences of ω_d."""
+    """ω̇_d along ψ̇ = ω, γ̇_r = ω_r, V̇ = dv, ḃ = (sig − b)/τ (ω̇_r = V̈ = 0), by central
+    differences of ω_d."""
     ref = Reference(g)
-    gt = ref.gamma_tilde(psi, v_long, v_lat, gamma_r)
+    b_at, kink = blend_path(ref, v_long, b)
+    assume(kink > 1e-3)
+    gt = ref.gamma_tilde(psi, v_long, v_lat, gamma_r, b)
     assume(abs(1 + math.cos(gt) - g.eps) > 1e-3)  # away from the kink of max(., eps)
     h = 1e-5
 
-    def omega_d(t):
-        x = inputs_at(
+    def inputs(t):
+        return inputs_at(
             psi + t * omega,
             omega,
             v_long + t * dv_long,
@@ -277,12 +335,44 @@ def test_omega_d_dot_matches_finite_difference(
             dv_lat,
             gamma_r + t * omega_r,
             omega_r,
+            blend=b_at(t),
+            dt=g.dt,
         )
-        return evaluate(x, g)[3]["omega_d"]
 
-    fd = (omega_d(h) - omega_d(-h)) / (2 * h)
-    diag = evaluate(inputs_at(psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r), g)[3]
-    assert diag["omega_d_dot"] == pytest.approx(fd, rel=1e-5, abs=1e-6)
+    fd = (evaluate(inputs(h), g)[3]["omega_d"] - evaluate(inputs(-h), g)[3]["omega_d"]) / (2 * h)
+    assert evaluate(inputs(0.0), g)[3]["omega_d_dot"] == pytest.approx(fd, rel=1e-5, abs=1e-6)
+
+
+@given(
+    tau=st.floats(0.5, 10.0),
+    dt=st.floats(0.02, 0.2),
+    v_crit=st.floats(0.3, 1.5),
+    lam=st.floats(5.0, 20.0),
+)
+@settings(max_examples=20, deadline=None)
+def test_lagged_blend_rises_with_its_time_constant_and_falls_at_once(tau, dt, v_crit, lam):
+    """From rest: b = sig at the first sample, then 1 − e^(−t/τ) towards sig(V) at a speed well
+    above V_crit (exact discretisation); a drop below V_crit returns heading control at once."""
+    g = ControllerGains(dt=dt, tau_blend=tau, v_crit=v_crit, lam=lam)
+    ref = Reference(g)
+    fast, slow = v_crit + 1.5, max(v_crit - 0.5, 0.1)
+
+    def step(v_long, state):
+        x = dict(psi=0.0, omega=0.0, v_north=v_long, v_west=0.2, phi=0.0, gamma_r=0.0, omega_r=0.0)
+        _, state_next, _, diag = evaluate(x | dict(zip(STATE_NAMES, state)), g)
+        return [state_next[n] for n in STATE_NAMES], diag
+
+    state, diag = step(0.0, initial_state())
+    assert diag["blend"] == pytest.approx(ref.sig(0.0), rel=1e-12)
+    b0 = diag["blend"]
+    n = int(math.ceil(2 * tau / dt))
+    for k in range(1, n + 1):
+        state, diag = step(fast, state)
+        expected = ref.sig(fast) + (b0 - ref.sig(fast)) * math.exp(-(k - 1) * dt / tau)
+        assert diag["blend"] == pytest.approx(expected, rel=1e-9)
+    state, diag = step(slow, state)
+    assert diag["blend"] == pytest.approx(ref.sig(slow), rel=1e-12)
+    assert diag["chi"] == pytest.approx(0.2 / math.hypot(slow, 0.2) * ref.sig(slow), rel=1e-9)
 
 
 # --------------------------------------------------------------------------- limits
@@ -476,9 +566,10 @@ def test_closed_loop_design_model_converges_with_decreasing_lyapunov(
     assert v[-1] < 1e-4 * v[0]
 
 
-def test_closed_loop_through_the_switch_while_accelerating(library):
+@pytest.mark.parametrize("tau_blend", [0.0, 5.0])
+def test_closed_loop_through_the_switch_while_accelerating(library, tau_blend):
     """The boat accelerates through V_crit: heading first, then course; γ̃ -> 0, ĉ -> c."""
-    g = ControllerGains(dt=0.05)
+    g = ControllerGains(dt=0.05, tau_blend=tau_blend)
     ctrl = CompiledController(g, library=library)
 
     def velocity(t):
@@ -491,27 +582,32 @@ def test_closed_loop_through_the_switch_while_accelerating(library):
     assert abs(c_hat[-1] - 0.05) < 5e-3
 
 
-def test_switching_transient_is_compensated_by_omega_gamma(library):
+@pytest.mark.parametrize("tau_blend", [0.0, 5.0])
+def test_switching_transient_is_compensated_by_omega_gamma(library, tau_blend):
     """With exact V̇ (fed through the state) and V̈ = 0, the feed-forward −ω_γ of eq. (9)
     cancels the rotation of γ̄^B while the blend sweeps 0.3 rad from heading to course: γ̃
-    stays ~0. (With the paper's printed sign of ω_γ the excursion is ~0.1 rad.)"""
-    g = ControllerGains(dt=0.02, sigma_r=2000.0)  # ample rudder authority: no saturation
+    stays ~0, with the paper's blend and with the lagged one (whose weight is carried).
+    (With the paper's printed sign of ω_γ the excursion is ~0.1 rad.)"""
+    g = ControllerGains(dt=0.02, sigma_r=2000.0, tau_blend=tau_blend)  # ample rudder: no saturation
     ctrl = CompiledController(g, library=library)
     leeway, c, accel = 0.3, 0.05, 0.05
     speed0 = 0.2
-    chi0 = math.sin(leeway) / (1 + math.exp(-g.lam * (speed0 * math.cos(leeway) - g.v_crit)))
-    psi, omega, c_hat = -math.asin(chi0), 0.0, c  # start on the reference, ĉ converged
+    blend = 1 / (1 + math.exp(-g.lam * (speed0 * math.cos(leeway) - g.v_crit)))  # sig at the start
+    psi, omega, c_hat = -math.asin(math.sin(leeway) * blend), 0.0, c  # on the reference, ĉ converged
+    a_long, a_lat = accel * math.cos(leeway), accel * math.sin(leeway)
     worst = 0.0
-    for k in range(int(40.0 / g.dt)):
+    for k in range(int((40.0 + 8.0 * tau_blend) / g.dt)):
         t = k * g.dt
         speed = speed0 + accel * t
-        vn, vw = nwu_velocity(psi, speed * math.cos(leeway), speed * math.sin(leeway))
-        ctrl.state = [c_hat, 0.0, 0.0, accel * math.cos(leeway), accel * math.sin(leeway), 0.0]
+        v_long, v_lat = speed * math.cos(leeway), speed * math.sin(leeway)
+        vn, vw = nwu_velocity(psi, v_long, v_lat)
+        # A previous sample dt V̇ behind: the filter hands the law V̇ exactly.
+        ctrl.state = [c_hat, v_long - g.dt * a_long, v_lat - g.dt * a_lat, a_long, a_lat, blend, 1.0]
         delta_r, status, diag = ctrl.step(
             dict(psi=psi, omega=omega, v_north=vn, v_west=vw, phi=0.0, gamma_r=0.0, omega_r=0.0)
         )
         assert not status & ControlStatus.RUDDER_SATURATED
-        c_hat = ctrl.state[0]
+        c_hat, blend = ctrl.state[0], ctrl.state[STATE_NAMES.index("blend")]
         worst = max(worst, abs(diag["gamma_tilde"]))
 
         def f(tau, y, delta_r=delta_r):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import itertools
 import json
 import math
 import shutil
@@ -47,7 +48,7 @@ from sailopt.pipeline import (
 )
 from sailopt.sim import HeadingHoldController, Simulator, UniformWind
 from sailopt.sim.sensors import Measurement
-from sailopt.units import ms_to_kn
+from sailopt.units import ms_to_kn, wrap_pi
 from sailopt.sim.steady import steady_state
 
 REPO = Path(__file__).resolve().parents[1]
@@ -153,28 +154,32 @@ def test_fig7_final_errors(tws, bearing):
     assert abs(sw.final_heading_err_deg) > 0.6 * leeway
 
 
-@pytest.mark.parametrize(
-    ("tws", "bearing"),
-    [
-        pytest.param(
-            *s,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="on a close reach in >= 6 m/s the blend's feed-forward turns the reference by the "
-                "drift angle during hard acceleration, and pure course control is already calm (README, fig7)",
-            ),
-        )
-        if s[0] >= 6.0 and s[1] == 345.0
-        else s
-        for s in [*FIG7_SETUPS, (8.0, 345.0), (6.0, 20.0), (8.0, 20.0)]
-    ],
-)
-def test_fig7_switching_calms_the_early_rudder(tws, bearing):
-    r = run_scenario("fig7", wind_speed_ms=tws, waypoint_bearing_deg=bearing, max_duration_s=20.0)
-    sw, course, heading = (r.runs[k] for k in ("switching", "course", "heading"))
-    # Noise at low speed: the pure course controller's rudder is busier during t < 5 s (paper).
-    assert sw.rudder_tv_first5s_rad < course.rudder_tv_first5s_rad
-    assert heading.rudder_tv_first5s_rad < sw.rudder_tv_first5s_rad
+# TWA 75°, 60°, 110° and 130° on both tacks (wind from 270°).
+FIG7_BEARINGS = (345.0, 330.0, 20.0, 40.0, 195.0, 210.0, 160.0, 140.0)
+
+
+@pytest.mark.parametrize("tws", [3.0, 4.0, 5.0, 6.0, 7.0, 8.0])
+def test_fig7_switching_calms_the_early_rudder(tws):
+    """The paper: the pure course controller's rudder oscillates during the first 5 s, the
+    switching one's much less. Heading control sees no noise, so the rudder travel beyond its
+    own is what the noisy course adds: the switching controller's is smaller on every bearing
+    the boat starts on (no initial turn), and at most half where pure course control really
+    oscillates (> 1 rad of extra travel in 5 s)."""
+    oscillating = on_leg = 0
+    for bearing, seed in itertools.product(FIG7_BEARINGS, (0, 1, 2)):
+        r = run_scenario("fig7", wind_speed_ms=tws, waypoint_bearing_deg=bearing, max_duration_s=6.0, seed=seed)
+        sw, course, heading = (r.runs[k].rudder_tv_first5s_rad for k in ("switching", "course", "heading"))
+        gamma_r0 = r.runs["heading"].dataset["log_gamma_r"].values[0]
+        if abs(wrap_pi(gamma_r0 - compass_to_yaw(bearing))) < math.radians(1.0):
+            on_leg += 1
+            assert sw < course, (bearing, seed)
+        if course - heading > 1.0:
+            oscillating += 1
+            assert sw - heading < 0.5 * (course - heading), (bearing, seed)
+    assert on_leg >= 18  # only the TWA 60° legs start with a turn (the no-go margin)
+    # The premise holds in the paper's wind and around it; it fades as the boat gets going faster.
+    if tws <= 6.0:
+        assert oscillating >= 12
 
 
 @pytest.mark.parametrize("tws", [3.0, 4.0, 6.0, 8.0])

@@ -84,6 +84,13 @@ class ControllerGains:
         Time constant of the first-order filter on the finite-difference derivative of the
         body-frame velocity (V̇_long, V̇_lat), s. Default 0.5 s = 5 control periods: it cuts a
         0.02 m/s velocity noise differentiated at 10 Hz by a factor ~3 for 0.5 s of lag.
+    tau_blend : float
+        Time constant of a first-order lag on the blend weight, s (not in the paper; 0 = the
+        paper's χ = (V_lat/|v|) sig(V_long − V_crit) exactly). With τ > 0 the weight b in
+        χ = (V_lat/|v|) b follows ḃ = (sig − b)/τ, a controller state whose rate is known
+        exactly, so ω_γ stays the exact rotation rate of γ̄^B and the Lyapunov argument is
+        unchanged; the switch from heading to course then takes ≳ τ however hard the boat
+        accelerates. Default 0.
     anti_windup : bool
         Freeze the ĉ integration of eq. (8) while the rudder is saturated and the update
         would push it further into saturation (not in the paper; without it ĉ winds up while
@@ -107,6 +114,7 @@ class ControllerGains:
     delta_max: float = math.radians(35.0)
     v_min: float = 0.05
     tau_dv: float = 0.5
+    tau_blend: float = 0.0
     anti_windup: bool = True
     j33: float = 33.0
     sigma_r: float = 15.0
@@ -128,6 +136,10 @@ class ControllerGains:
                         "v_crit = -inf is not allowed; use a large negative value such as -1e3"
                     )
                 continue
+            if f.name == "tau_blend":
+                if not math.isfinite(value) or value < 0.0:
+                    raise ControllerConfigError(f"tau_blend must be finite and >= 0, got {value!r}")
+                continue
             if not math.isfinite(value) or value <= 0.0:
                 raise ControllerConfigError(f"{f.name} must be finite and > 0, got {value!r}")
         if self.eps >= 2.0:
@@ -148,8 +160,10 @@ class ControllerGains:
         return {name: getattr(self, name) for name in GAIN_NAMES}
 
     @classmethod
-    def from_mapping(cls, data: Mapping[str, Any], source: str = "gains") -> ControllerGains:
-        """Build gains from a flat mapping; absent keys keep the defaults.
+    def from_mapping(
+        cls, data: Mapping[str, Any], source: str = "gains", base: ControllerGains | None = None
+    ) -> ControllerGains:
+        """Build gains from a flat mapping; absent keys keep the defaults (or ``base``'s values).
 
         Raises
         ------
@@ -166,13 +180,16 @@ class ControllerGains:
             if key != "anti_windup" and isinstance(value, int) and not isinstance(value, bool):
                 values[key] = float(value)
         try:
-            return cls(**values)
+            return cls(**(base.as_dict() if base is not None else {}) | values)
         except ControllerConfigError as exc:
             raise ControllerConfigError(f"{source}: {exc}") from None
 
     @classmethod
-    def from_file(cls, path: str | os.PathLike[str]) -> ControllerGains:
-        """Read gains from a ``.toml`` or ``.json`` file of flat ``name = value`` pairs.
+    def from_file(
+        cls, path: str | os.PathLike[str], base: ControllerGains | None = None
+    ) -> ControllerGains:
+        """Read gains from a ``.toml`` or ``.json`` file of flat ``name = value`` pairs; absent keys
+        keep the defaults (or ``base``'s values).
 
         Raises
         ------
@@ -196,7 +213,7 @@ class ControllerGains:
             raise ControllerConfigError(f"gains file {p}: {exc}") from None
         if not isinstance(data, dict):
             raise ControllerConfigError(f"gains file {p}: expected a table of name = value")
-        return cls.from_mapping(data, source=str(p))
+        return cls.from_mapping(data, source=str(p), base=base)
 
     def to_file(self, path: str | os.PathLike[str]) -> Path:
         """Write all gains to ``path`` (``.toml`` or ``.json``, by suffix); returns the path.
