@@ -62,13 +62,7 @@ def inputs_at(psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, c_ha
     returns dv again and the law uses the carried blend weight ``blend``.
     """
     v_north, v_west = nwu_velocity(psi, v_long, v_lat)
-    if blend is not None:
-        return dict(
-            psi=psi, omega=omega, v_north=v_north, v_west=v_west, phi=phi, gamma_r=gamma_r,
-            omega_r=omega_r, c_hat=c_hat, v_long_prev=v_long - dt * dv_long,
-            v_lat_prev=v_lat - dt * dv_lat, dv_long=dv_long, dv_lat=dv_lat, blend=blend, have_prev=1.0,
-        )
-    return dict(
+    x = dict(
         psi=psi,
         omega=omega,
         v_north=v_north,
@@ -84,6 +78,9 @@ def inputs_at(psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, c_ha
         blend=0.0,
         have_prev=0.0,
     )
+    if blend is not None:
+        x.update(v_long_prev=v_long - dt * dv_long, v_lat_prev=v_lat - dt * dv_lat, blend=blend, have_prev=1.0)
+    return x
 
 
 class Reference:
