@@ -6,24 +6,21 @@ along whole segments). Manoeuvre times are 0 for sailopt, because weatherrouting
 
 weatherrouting (``LinearBestIsoRouter``) steps isochrones of ``--dt`` hours, tries headings every
 5° off the wind, keeps a point only if it is closer to the goal than its parent (so it cannot
-detour), and calls the goal reached when an isochrone point is within 10 nm of it (and within
-1.1 h of sailing); its ETA is that isochrone's time, short of the goal. To compare fairly we
-print, next to our full ETA, our time to first come as close to the goal as its final point
-(``ours@r``), and its ETA plus the remaining distance at its last boat speed (``peer+rest``). ``peer in ours h`` is the peer's own path (to its last point) timed by sailopt's
-evaluator (wind at each segment's midpoint when it starts; weatherrouting samples the wind at a
-step's start point at the step's end time), to be compared with ``ours@r``.
+detour), and calls the goal reached when an isochrone point is within 10 nm of it; its ETA is
+that isochrone's time, short of the goal, on its own clock. Both routers' paths are therefore
+timed in one physics: the independent fine-step check (:mod:`sailopt.routing.sailcheck`), the
+peer's path closed by a last leg to the goal.
 
 Needs ``pip install weatherrouting==0.2.3`` (a benchmark-only dependency). The second passage
 uses the shared real data (../shared/data or $SAILOPT_SHARED_DATA) and is skipped without it.
 
-Run: ``python benchmarks/bench_route_peer.py [--nodes 3000] [--dt 1.0]``
+Run: ``python benchmarks/bench_route_peer.py [--nodes 3000] [--dt 1.0] [--markdown docs/tables/route_peer.md]``
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
-import math
 import os
 import sys
 import tempfile
@@ -31,12 +28,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+from report import emit_table
 
 from sailopt.boat import read_polar
 from sailopt.geo import distance_m
-from sailopt.routing.evaluate import evaluate_path
 from sailopt.routing.land import LandMask
 from sailopt.routing.planner import plan_route
+from sailopt.routing.sailcheck import sail_check
 from sailopt.weather import open_forecast
 
 REPO = Path(__file__).resolve().parents[1]
@@ -49,6 +47,8 @@ PASSAGES = [
      REPO / "sailopt" / "data" / "robotic_sailboat.pol", (47.3, -3.6), (43.7, -8.3), None),
     ("GFS 2026-03-04 06z Biscay, Class 40", SHARED / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2",
      SHARED / "polars" / "opencpn" / "Class_40.pol", (47.0, -5.5), (43.8, -8.5), None),
+    ("GFS 2026-03-04 06z western approaches, Class 40", SHARED / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2",
+     SHARED / "polars" / "opencpn" / "Class_40.pol", (49.0, -6.0), (46.0, -12.0), "2026-03-05T06:00"),
 ]
 
 
@@ -121,42 +121,39 @@ def run_peer(wind, polar_path: Path, start, goal, depart: np.datetime64, dt_h: f
             "sailed_nm": sailed_nm, "wind_calls": grib.calls, "lat": lat, "lon": lon}
 
 
-def time_to_circle_h(route, goal, radius_m: float) -> float:
-    """Hours until the route first comes within ``radius_m`` of ``goal`` (linear in time along each leg)."""
-    for i in range(route.n_waypoints - 1):
-        f = np.linspace(0.0, 1.0, 201)
-        lat = route.lat[i] + f * (route.lat[i + 1] - route.lat[i])
-        lon = route.lon[i] + f * (route.lon[i + 1] - route.lon[i])
-        inside = np.flatnonzero(distance_m(lat, lon, *goal) <= radius_m)
-        if inside.size:
-            k = inside[0]
-            return float(route.elapsed_s[i] + f[k] * (route.elapsed_s[i + 1] - route.elapsed_s[i])) / 3600.0
-    return route.duration_s / 3600.0
+def sailed_h(lat, lon, wind, polar, depart) -> tuple[float, bool]:
+    """Hours the fine-step check takes to sail the waypoints (no manoeuvre cost), and whether it made way throughout."""
+    check = sail_check(np.asarray(lat), np.asarray(lon), wind, polar, depart)
+    return check.duration_s / 3600.0, check.sailable
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, default=3000, help="sailopt roadmap nodes (default 3000)")
-    parser.add_argument("--also-nodes", type=int, nargs="*", default=[20000],
-                        help="extra sailopt roadmap sizes printed per passage (default 20000)")
     parser.add_argument("--dt", type=float, default=1.0, help="weatherrouting isochrone step, hours (default 1)")
+    parser.add_argument("--markdown", type=Path, help="also write the table to this file")
     args = parser.parse_args(argv)
     try:
-        import weatherrouting  # noqa: F401
         from importlib.metadata import version
+
+        import weatherrouting  # noqa: F401
         wr_version = version("weatherrouting")
     except ImportError:
         print("weatherrouting is not installed: pip install weatherrouting==0.2.3", file=sys.stderr)
         return 1
-    print(f"weatherrouting {wr_version} (LinearBestIsoRouter, dt {args.dt:g} h) vs sailopt ({args.nodes} nodes, "
-          f"tack/gybe 0 s); same GRIB, polar, land mask")
-    header = (f"{'passage':42s} {'gc nm':>6s} | {'ours h':>7s} {'ours@r h':>8s} {'wall s':>6s} | "
-              f"{'peer h':>7s} {'r nm':>5s} {'peer+rest h':>11s} {'wall s':>7s} | {'peer/ours@r':>11s} | {'peer in ours h':>14s}")
-    print(header)
-    print("-" * len(header))
+    lines = [
+        (f"sailopt ({args.nodes} nodes, tack/gybe 0 s) against weatherrouting {wr_version} (LinearBestIsoRouter, "
+         f"{args.dt:g} h step); same GRIB, polar and land mask. Both paths sailed by the same fine-step check "
+         "(`sailcheck.sail_check`, 30 s steps); the peer's path is closed with a leg from its last point to the "
+         "goal (it stops within 10 nm). `bench_route_peer.py`:"),
+        "",
+        ("| passage | great circle | ours claimed | ours sailed | our wall | peer's own ETA | peer's path sailed "
+         "| peer wall | ours / peer, sailed |"),
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for name, grib, polar_path, start, goal, depart in PASSAGES:
         if not (grib.is_file() and polar_path.is_file()):
-            print(f"{name:42s} skipped: {grib if not grib.is_file() else polar_path} not found")
+            print(f"{name}: skipped, {grib if not grib.is_file() else polar_path} not found", file=sys.stderr)
             continue
         wind = open_forecast([grib])
         depart = wind.time[0] if depart is None else np.datetime64(depart)
@@ -165,31 +162,28 @@ def main(argv=None) -> int:
         plan = plan_route(wind, polar, [start, goal], depart, nodes=args.nodes, tack_time_s=0.0, gybe_time_s=0.0)
         ours_wall = time.perf_counter() - t0
         route = plan.route
+        ours_sailed, ours_ok = sailed_h(route.lat, route.lon, wind, polar, depart)
         b = plan.roadmap.stats.bounds
         lon_lo, lon_hi = ((b[2] + 180) % 360 - 180), ((b[3] + 180) % 360 - 180)
         land = LandMask.from_globe(b[0] - 1, b[1] + 1, lon_lo - 2, lon_hi + 2)
         peer = run_peer(wind, polar_path, start, goal, depart, args.dt, land)
         gc_nm = route.great_circle_m / NM
         if peer is None:
-            print(f"{name:42s} {gc_nm:6.1f} | {route.duration_s / 3600:7.2f} {'':8s} {ours_wall:6.1f} | peer found no route")
+            lines.append(f"| {name} | {gc_nm:.0f} nm | {route.duration_s / 3600:.2f} h | {ours_sailed:.2f} h | "
+                         f"{ours_wall:.1f} s | no route | | | |")
             continue
-        ours_r = time_to_circle_h(route, goal, peer["rest_nm"] * NM)
-        try:
-            peer_in_ours = evaluate_path(peer["lat"], peer["lon"], wind, polar, depart, 0.0, 0.0).duration_s / 3600
-        except Exception:  # noqa: BLE001 - a segment the evaluator rejects (no-go, out of forecast)
-            peer_in_ours = math.nan
-        peer_full = peer["eta_h"] + (peer["rest_nm"] / peer["speed_kn"] if peer["speed_kn"] > 0 else math.inf)
-        print(f"{name:42s} {gc_nm:6.1f} | {route.duration_s / 3600:7.2f} {ours_r:8.2f} {ours_wall:6.1f} | "
-              f"{peer['eta_h']:7.2f} {peer['rest_nm']:5.1f} {peer_full:11.2f} {peer['wall_s']:7.1f} | "
-              f"{peer['eta_h'] / ours_r:11.3f} | {peer_in_ours:14.2f}")
-        print(f"{'':42s}   sailed: ours {route.distance_m / NM:.1f} nm ({route.tacks} tacks, {route.gybes} gybes), "
-              f"peer {peer['sailed_nm']:.1f} nm to its last point; peer {peer['steps']} steps, "
-              f"{peer['wind_calls']} wind samples")
-        for extra in args.also_nodes:
-            t0 = time.perf_counter()
-            more = plan_route(wind, polar, [start, goal], depart, nodes=extra, tack_time_s=0.0, gybe_time_s=0.0).route
-            print(f"{'':42s}   sailopt with {extra} nodes: {more.duration_s / 3600:.2f} h, "
-                  f"@r {time_to_circle_h(more, goal, peer['rest_nm'] * NM):.2f} h, wall {time.perf_counter() - t0:.1f} s")
+        peer_lat = np.append(peer["lat"], goal[0])
+        peer_lon = np.append(peer["lon"], goal[1])
+        peer_sailed, peer_ok = sailed_h(peer_lat, peer_lon, wind, polar, depart)
+        lines.append(
+            f"| {name} | {gc_nm:.0f} nm | {route.duration_s / 3600:.2f} h | {ours_sailed:.2f} h{'' if ours_ok else ' (stalls)'} | "
+            f"{ours_wall:.1f} s | {peer['eta_h']:.2f} h (+{peer['rest_nm']:.1f} nm left) | "
+            f"{peer_sailed:.2f} h{'' if peer_ok else ' (stalls)'} | {peer['wall_s']:.1f} s | "
+            f"{ours_sailed / peer_sailed:.3f} |"
+        )
+        print(lines[-1], file=sys.stderr)
+    text = "\n".join(lines) + "\n"
+    emit_table(text, args.markdown)
     return 0
 
 

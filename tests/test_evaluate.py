@@ -131,7 +131,8 @@ def test_single_leg_in_steady_wind():
     twa = float(route.twa_deg[0])
     assert -91.0 < twa < -89.0  # wind from the left: port
     assert route.tack[0] == -1 and route.tack[-1] == 0
-    assert route.speed_ms[0] == pytest.approx(float(polar.speed(6.0, np.radians(twa))), rel=1e-12)
+    # the great circle's course turns by ~0.14 deg over the leg: the mean speed is the polar's on the beam
+    assert route.speed_ms[0] == pytest.approx(float(polar.speed(6.0, np.radians(90.0))), rel=1e-3)
     assert route.duration_s == pytest.approx(length / route.speed_ms[0], abs=1e-6)  # epoch-second float64 resolution
     assert route.distance_m == pytest.approx(length, rel=1e-12)
     assert route.great_circle_m == pytest.approx(length, rel=1e-12)
@@ -290,9 +291,10 @@ def test_compiled_segment_time_is_the_evaluators_rule():
         b = (a[0] + rng.uniform(-0.1, 0.1), a[1] + rng.uniform(-0.1, 0.1))
         depart = time[0] + np.timedelta64(int(rng.uniform(0, 10 * 3600)), "s")
         t0 = epoch_seconds(depart)
-        cost = kernels.segment_time(t0, a[0], a[1] % 360.0, b[0], b[1] % 360.0, *w_args, *p_args)
+        cost = kernels.segment_time(t0, a[0], a[1] % 360.0, b[0], b[1] % 360.0, *kernels.piece_limits(wind),
+                                    *w_args, *p_args)
         if not np.isfinite(cost):
             continue
-        route = evaluate_path([a[0], b[0]], [a[1], b[1]], wind, polar, depart, 60.0, 40.0)
+        route = evaluate_path([a[0], b[0]], [a[1], b[1]], wind, polar, depart, 0.0, 0.0)  # segment_time: no manoeuvre
         # durations are differences of float64 seconds since 1970: good to ~2.4e-7 s
         assert cost == pytest.approx(route.duration_s, abs=1e-6)

@@ -22,7 +22,7 @@ from sailopt.cli import main
 
 ISO_UTC = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?Z$")
 GPX = "{http://www.topografix.com/GPX/1/1}"
-NODES = "800"
+NODES = "1000"  # sparser roadmaps have no sailable sequence on the sample: every leg must stay sailable while sailed
 SAMPLE_START = (47.3, -3.6)
 
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from sailopt.boat import Polar, robotic_sailboat_polar
 from sailopt.errors import NoRouteError, SailoptError
-from sailopt.geo import distance_m, initial_bearing_rad, intermediate_points
+from sailopt.routing import kernels
 from sailopt.routing.evaluate import evaluate_path
 from sailopt.routing.graph import Graph
 from sailopt.routing.search import (
@@ -19,7 +19,7 @@ from sailopt.routing.search import (
     DEFAULT_TACK_TIME_S,
     fastest_route,
 )
-from sailopt.units import wind_components, wind_speed_direction, wrap_180
+from sailopt.units import wind_components
 from sailopt.weather import WindField
 
 DEPART = np.datetime64("2026-03-04T06:00:00")
@@ -91,16 +91,14 @@ def _f(prev: int, lab: int, tack: float, gybe: float) -> float:
 
 def brute_force(graph: Graph, wind: WindField, polar: Polar, t0: float, waypoints: list[int], tack: float,
                 gybe: float) -> float | None:
-    """Dijkstra over (leg, node, incoming edge) states in plain Python; arrival time or None."""
-    src = graph.src()
+    """Dijkstra over (leg, node, incoming edge) states in plain Python, edges sailed by ``kernels.sail_leg``."""
     dst = graph.dst
-    lat, lon = graph.lat, graph.lon
-    length = distance_m(lat[src], lon[src], lat[dst], lon[dst])
-    mlat, mlon = intermediate_points(lat[src], lon[src], lat[dst], lon[dst], 0.5)
-    course = initial_bearing_rad(mlat, mlon, lat[dst], lon[dst])
+    xyz = kernels.node_vectors(np.asarray(graph.lat, dtype=float), np.asarray(graph.lon, dtype=float))
+    length = kernels.edge_lengths(xyz, graph.indptr.astype(np.int64), dst)
+    args = (*kernels.piece_limits(wind), tack, gybe, *kernels.wind_arrays(wind), *kernels.polar_arrays(polar))
     legs = len(waypoints) - 1
     best: dict[tuple[int, int, int], float] = {}
-    heap = [(t0, 0, waypoints[0], -1, -1)]  # time, leg, node, incoming edge, its label
+    heap = [(t0, 0, waypoints[0], -1, -1)]  # time, leg, node, incoming edge, its last label
     while heap:
         t, leg, node, edge, lab = heapq.heappop(heap)
         if best.get((leg, node, edge), np.inf) < t:
@@ -112,23 +110,15 @@ def brute_force(graph: Graph, wind: WindField, polar: Polar, t0: float, waypoint
             if best.get((leg, node, edge), np.inf) <= t:
                 continue
             best[(leg, node, edge)] = t
-        lo, hi = graph.indptr[node], graph.indptr[node + 1]
-        if hi == lo:
-            continue
-        s = wind.sample(t, mlat[lo:hi], mlon[lo:hi], mask=True)
-        if not np.all(s.inside):
-            continue
-        twa = np.radians(wrap_180(wind_speed_direction(s.u, s.v)[1] - np.degrees(course[lo:hi])))
-        speed = polar.speed(s.tws, twa)
-        labels = _label(twa)
-        for k, e in enumerate(range(lo, hi)):
-            if not speed[k] > 0:
+        for e in range(graph.indptr[node], graph.indptr[node + 1]):  # each edge sailed with the one leg physics
+            d = int(dst[e])
+            arrive, status, _, last, *_ = kernels.sail_leg(t, lab, *xyz[node], *xyz[d], length[e], *args)
+            if status != kernels.STATUS_OK:
                 continue
-            arrive = t + _f(lab, int(labels[k]), tack, gybe) + length[e] / speed[k]
-            key = (leg, int(dst[e]), e)
+            key = (leg, d, e)
             if arrive < best.get(key, np.inf):
                 best[key] = arrive
-                heapq.heappush(heap, (arrive, leg, int(dst[e]), e, int(labels[k])))
+                heapq.heappush(heap, (arrive, leg, d, e, int(last)))
     return None
 
 
@@ -302,7 +292,7 @@ def test_enclosure_is_told_before_what_the_search_met_on_the_way():
     keep = dst != goal
     cut = Graph.from_edges(graph.lat, graph.lon, src[keep], dst[keep])
     short = WindField.uniform(8.0, 0.0, lat_range=(42.5, 44.0), lon_range=(4.5, 6.0),
-                              time_range=(DEPART, DEPART + np.timedelta64(20, "m")), resolution_deg=0.25)
+                              time_range=(DEPART, DEPART + np.timedelta64(50, "m")), resolution_deg=0.25)
     with pytest.raises(NoRouteError) as info:
         fastest_route(cut, short, TEST_POLAR, DEPART, [start, goal])
     assert info.value.reason == "target enclosed"
@@ -324,7 +314,7 @@ def test_edges_only_in_the_no_go_zone_are_not_an_enclosure():
 def test_forecast_too_short():
     graph, start, goal = _ladder(4)
     short = WindField.uniform(8.0, 0.0, lat_range=(42.5, 44.0), lon_range=(4.5, 6.0),
-                              time_range=(DEPART, DEPART + np.timedelta64(20, "m")), resolution_deg=0.25)
+                              time_range=(DEPART, DEPART + np.timedelta64(50, "m")), resolution_deg=0.25)
     with pytest.raises(NoRouteError) as info:
         fastest_route(graph, short, TEST_POLAR, DEPART, [start, goal])
     assert info.value.reason == "forecast too short"

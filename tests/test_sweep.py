@@ -221,15 +221,15 @@ def test_a_run_enclosed_in_the_first_box_is_widened_as_plan_route_does(client, p
     crop.to_dataset().to_netcdf(forecast, engine="h5netcdf")
     wall = Obstacles(lines=(LineObstacle([44.0, 47.5], [-6.75, -6.75], "wall"),))
     window = {"depart_from": "2026-01-15T00:00Z", "depart_to": "2026-01-15T12:00Z", "every": "12h"}
-    result = run_sweep(forecast, polar, POINTS, nodes=500, obstacles=wall, client=client, **window)
+    result = run_sweep(forecast, polar, POINTS, nodes=1000, obstacles=wall, client=client, **window)
     wind = open_forecast(forecast)
-    first_box = build_roadmap(POINTS, wind=wind, polar=polar, nodes=500, obstacles=wall, margin_deg=BOX_MARGINS_DEG[0])
+    first_box = build_roadmap(POINTS, wind=wind, polar=polar, nodes=1000, obstacles=wall, margin_deg=BOX_MARGINS_DEG[0])
     assert dataclasses.replace(result.roadmap, timings_s={}) == dataclasses.replace(first_box.stats, timings_s={})
     for depart, row in zip(("2026-01-15T00:00", "2026-01-15T12:00"), result.runs.itertuples(), strict=True):
         with pytest.raises(NoRouteError, match="target enclosed"):
             fastest_route(first_box.graph, wind, polar, np.datetime64(depart),
                           [first_box.graph.names["start"], first_box.graph.names["goal"]])
-        plan = plan_route(wind, polar, POINTS, np.datetime64(depart), nodes=500, obstacles=wall)
+        plan = plan_route(wind, polar, POINTS, np.datetime64(depart), nodes=1000, obstacles=wall)
         assert plan.route.lat.max() > 47.5  # round the wall's northern end
         assert row.error is None
         assert row.duration_s == plan.route.duration_s

@@ -4,15 +4,16 @@
 optimised route) through a forecast with a polar, using the very kernels of the least-time
 search (:mod:`sailopt.routing.kernels`):
 
-* each segment is a great circle; its boat speed comes from the polar at the true wind speed and
-  angle of the wind sampled at the segment's **midpoint** at the time the boat **reaches the
-  segment's first point** (the start of the segment), against the great-circle course at that
-  midpoint; its time is ``length / speed``;
+* each segment is a great circle sailed with :func:`sailopt.routing.kernels.sail_leg`, the one
+  route physics: in pieces of at most the wind grid's resolution and a few minutes
+  (:func:`~sailopt.routing.kernels.piece_limits`), each timed by the boat speed at its middle,
+  at the time the boat gets there;
 * between consecutive segments a manoeuvre time is added when the wind changes side (a tack
   when the bow crosses the wind, a gybe when the stern does; see
-  :func:`sailopt.routing.kernels.manoeuvre_kind`); there is none before the first segment;
-* a segment with zero boat speed (no-go zone, calm), or starting outside the forecast's span,
-  or with its midpoint outside the forecast's grid, cannot be sailed.
+  :func:`sailopt.routing.kernels.manoeuvre_kind`); there is none before the first segment; the
+  wind crossing dead downwind during a segment costs a gybe there;
+* a segment with a piece at zero boat speed (no-go zone, calm), or sailed outside the
+  forecast's span or grid, cannot be sailed.
 
 The duration of a path returned by :func:`sailopt.routing.search.fastest_route` equals the
 search's own cost exactly.
@@ -27,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sailopt.errors import NoRouteError
-from sailopt.geo import distance_m, intermediate_points
+from sailopt.geo import distance_m, initial_bearing_rad, intermediate_points
 from sailopt.routing import kernels
 from sailopt.routing.route import Route
 from sailopt.timeutil import format_utc, parse_utc
@@ -69,9 +70,9 @@ def evaluate_path(
     tack_time_s, gybe_time_s : float
         Time lost per tack and per gybe, s (>= 0).
     max_piece_m : float, optional
-        Split every leg longer than this (m) into equal great-circle pieces, so the wind is
-        sampled at least that often; there is no manoeuvre between the pieces of one leg. The
-        pieces' end points become waypoints of the route.
+        Split every leg longer than this (m) into equal great-circle pieces; their end points
+        become waypoints of the route (the paper's bound on a segment). The sailing itself
+        always samples the wind at least every ``piece_limits(wind)``.
     via_index : sequence of int
         Indices (into ``lat``/``lon``) of inner waypoints that are via points; they name the
         waypoints and define ``great_circle_m`` (start -> via points -> goal).
@@ -93,22 +94,23 @@ def evaluate_path(
     tack_s, gybe_s = check_manoeuvre_times(tack_time_s, gybe_time_s)
     t0 = epoch_seconds(depart)
     via = _check_via(via_index, lat_a.size)
-    new_leg = np.ones(lat_a.size - 1, dtype=bool)
     if max_piece_m is not None:
         if not (np.isfinite(max_piece_m) and max_piece_m > 0):
             raise ValueError(f"max_piece_m must be a positive number of metres, got {max_piece_m!r}")
-        lat_a, lon_a, new_leg, vertex = _split(lat_a, lon_a, float(max_piece_m))
+        lat_a, lon_a, vertex = _split(lat_a, lon_a, float(max_piece_m))
         via = tuple(int(vertex[i]) for i in via)
     indptr = np.concatenate([np.arange(lat_a.size, dtype=np.int64), [lat_a.size - 1]])
     dst = np.arange(1, lat_a.size, dtype=np.int32)
-    length, mid_lat, mid_lon, course = kernels.edge_geometry(lat_a, lon_a, indptr, dst)
-    start, speed, tws, twd, twa, kind, status = kernels.sail_path(
-        t0, length, mid_lat, mid_lon, course, new_leg, tack_s, gybe_s,
+    xyz = kernels.node_vectors(lat_a, lon_a)
+    length = kernels.edge_lengths(xyz, indptr, dst)
+    start, speed, tws, twd, twa, kind, status, fail_s = kernels.sail_path(
+        t0, xyz, length, *kernels.piece_limits(wind), tack_s, gybe_s,
         *kernels.wind_arrays(wind), *kernels.polar_arrays(polar),
     )
     bad = np.flatnonzero(status != kernels.STATUS_OK)
     if bad.size:
-        raise _unsailable(int(bad[0]), int(status[bad[0]]), float(start[bad[0]]), lat_a, lon_a)
+        raise _unsailable(int(bad[0]), int(status[bad[0]]), float(start[bad[0]]), float(fail_s), lat_a, lon_a)
+    course = initial_bearing_rad(lat_a[:-1], lon_a[:-1], lat_a[1:], lon_a[1:])
     gc = float(np.sum(distance_m(*_stops(lat_a, lon_a, via))))
     nan = np.array([np.nan])
     return Route(
@@ -172,8 +174,8 @@ def _check_via(via_index: Sequence[int], n: int) -> tuple[int, ...]:
     return via
 
 
-def _split(lat: np.ndarray, lon: np.ndarray, max_piece_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Split legs into equal pieces; returns positions, the new-leg flags and the new index of each vertex."""
+def _split(lat: np.ndarray, lon: np.ndarray, max_piece_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split legs into equal pieces; returns positions and the new index of each vertex."""
     legs = distance_m(lat[:-1], lon[:-1], lat[1:], lon[1:])
     pieces = np.maximum(1, np.ceil(legs / max_piece_m)).astype(np.int64)
     leg = np.repeat(np.arange(legs.size), pieces)
@@ -187,7 +189,6 @@ def _split(lat: np.ndarray, lon: np.ndarray, max_piece_m: float) -> tuple[np.nda
     return (
         np.ascontiguousarray(np.concatenate([plat, lat[-1:]])),
         np.ascontiguousarray(np.concatenate([plon, lon[-1:]])),
-        step == 0,
         vertex,
     )
 
@@ -197,12 +198,13 @@ def _stops(lat: np.ndarray, lon: np.ndarray, via: tuple[int, ...]) -> tuple[np.n
     return lat[idx[:-1]], lon[idx[:-1]], lat[idx[1:]], lon[idx[1:]]
 
 
-def _unsailable(q: int, status: int, t_s: float, lat: np.ndarray, lon: np.ndarray) -> NoRouteError:
+def _unsailable(q: int, status: int, t_s: float, fail_s: float, lat: np.ndarray, lon: np.ndarray) -> NoRouteError:
     when = np.datetime64(round(t_s), "s")
     reason = kernels.STATUS_TEXT[status]
+    where = "" if round(fail_s) == round(t_s) else f" (at {format_utc(np.datetime64(round(fail_s), 's'))})"
     err = NoRouteError(
         f"segment {q} ({lat[q]:.5f}, {lon[q]:.5f} -> {lat[q + 1]:.5f}, {lon[q + 1]:.5f}), "
-        f"started at {format_utc(when)}, cannot be sailed: it {reason}"
+        f"started at {format_utc(when)}, cannot be sailed: it {reason}{where}"
     )
     err.segment_index = q
     err.status = status

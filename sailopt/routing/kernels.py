@@ -8,16 +8,18 @@ run literally the same code and agree to the last bit:
   :meth:`sailopt.weather.WindField.sample` (border tolerance, periodic global longitudes, a
   single-step field valid only at its time);
 * the polar lookup with the rules of :meth:`sailopt.boat.Polar.speed_kn`;
-* the segment rule: the wind is sampled at the segment's great-circle midpoint, at the time the
-  boat reaches the segment's first point, and the true wind angle is taken against the
-  great-circle course at that midpoint;
+* the route physics (:func:`sail_leg`): a leg is sailed on its great circle in pieces of at most
+  ``piece_m`` metres and ``piece_s`` seconds (:func:`piece_limits`), each timed by the boat
+  speed at its middle, at the time the boat gets there; a sample in the no-go zone, in a calm,
+  outside the grid or outside the forecast span makes the leg unsailable;
 * the manoeuvre rule between two consecutive segments (see :func:`manoeuvre_time`).
 
 Labels
 ------
-A sailed segment gets one of four labels, ``label = side + 2 * downwind``: ``side`` is 0 with
+Every sailed piece gets one of four labels, ``label = side + 2 * downwind``: ``side`` is 0 with
 the wind on starboard (TWA >= 0, TWA in [-180°, 180°)) and 1 with the wind on port; ``downwind``
-is 1 when ``|TWA| >= 90°``. The manoeuvre between two segments depends only on their labels.
+is 1 when ``|TWA| >= 90°``. The manoeuvre between two legs depends only on the label of the first
+one's last piece and that of the second one's start.
 
 Wind-grid arguments
 -------------------
@@ -48,6 +50,7 @@ import numba
 import numpy as np
 
 from sailopt.geo import EARTH_RADIUS_M
+from sailopt.routing.land import M_PER_DEG_LAT
 from sailopt.units import KNOT_MS
 from sailopt.weather.windfield import to_epoch_seconds
 
@@ -60,9 +63,9 @@ N_LABELS = 4
 STATUS_OK = 0
 """Segment status: sailable."""
 STATUS_OUT_OF_TIME = 1
-"""Segment status: its start time lies outside the forecast's time span."""
+"""Segment status: the boat would sail it outside the forecast's time span."""
 STATUS_OUT_OF_AREA = 2
-"""Segment status: its midpoint lies outside the forecast's grid."""
+"""Segment status: it leaves the forecast's grid."""
 STATUS_NO_GO = 3
 """Segment status: zero boat speed because the course is in the no-go zone (zero at any TWS)."""
 STATUS_CALM = 4
@@ -70,8 +73,8 @@ STATUS_CALM = 4
 
 STATUS_TEXT = {
     STATUS_OK: "sailable",
-    STATUS_OUT_OF_TIME: "starts outside the forecast's time span",
-    STATUS_OUT_OF_AREA: "has its midpoint outside the forecast's area",
+    STATUS_OUT_OF_TIME: "would be sailed outside the forecast's time span",
+    STATUS_OUT_OF_AREA: "leaves the forecast's area",
     STATUS_NO_GO: "lies in the no-go zone (zero boat speed)",
     STATUS_CALM: "has too little wind (zero boat speed)",
 }
@@ -102,6 +105,29 @@ def polar_arrays(polar: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         tws = np.concatenate([[0.0], tws])
         bsp = np.hstack([np.zeros((twa.size, 1)), bsp])
     return twa, np.ascontiguousarray(tws), np.ascontiguousarray(bsp)
+
+
+PIECE_MAX_S = 600.0
+"""Longest piece of a leg in time, s (see :func:`piece_limits`)."""
+
+PIECES_PER_FORECAST_STEP = 18
+"""Pieces of a leg per forecast time step at least (see :func:`piece_limits`)."""
+
+
+def piece_limits(wind: Any, max_piece_m: float | None = None) -> tuple[float, float]:
+    """The piece bounds ``(piece_m, piece_s)`` of :func:`sail_leg` for a forecast.
+
+    ``piece_m`` is the wind grid's resolution along a meridian (the paper's bound on a segment),
+    or ``max_piece_m`` when that is shorter. ``piece_s`` is the forecast's shortest time step over
+    :data:`PIECES_PER_FORECAST_STEP`, at most :data:`PIECE_MAX_S` (10 min for the 3 h steps of
+    GFS, 200 s for hourly AROME; docs/route-physics.md gives the measured error behind it).
+    """
+    piece_m = float(wind.resolution_deg) * M_PER_DEG_LAT
+    if max_piece_m is not None:
+        piece_m = min(piece_m, float(max_piece_m))
+    times = to_epoch_seconds(wind.time)
+    step = float(np.min(np.diff(times))) if times.size > 1 else math.inf
+    return piece_m, min(PIECE_MAX_S, step / PIECES_PER_FORECAST_STEP)
 
 
 # --------------------------------------------------------------------------- scalar kernels
@@ -203,17 +229,17 @@ def polar_kn(tws_kn, abs_twa_deg, p_twa, p_tws, p_bsp):
 
 
 @numba.njit(cache=True)
-def sail(k, wt, mid_lat, mid_lon, course, w_lat, w_lon, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
-    """Sail a segment: wind at its midpoint and the boat speed on its course there.
+def sail(k, wt, lat, lon, course, w_lat, w_lon, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
+    """Boat speed on a course at one point: the wind there and the polar at its TWS and TWA.
 
     Parameters
     ----------
     k, wt : int, float
-        Time interpolation from :func:`time_weight` at the segment's start time.
-    mid_lat, mid_lon : float
-        Segment midpoint, degrees.
+        Time interpolation from :func:`time_weight`.
+    lat, lon : float
+        The point, degrees.
     course : float
-        Great-circle course at the midpoint, rad (compass).
+        Course there, rad (compass).
 
     Returns
     -------
@@ -223,7 +249,7 @@ def sail(k, wt, mid_lat, mid_lon, course, w_lat, w_lon, w_u, w_v, w_global, p_tw
     status : int
         ``STATUS_OK``, ``STATUS_OUT_OF_AREA``, ``STATUS_NO_GO`` or ``STATUS_CALM``.
     """
-    u, v, inside = wind_at(k, wt, mid_lat, mid_lon, w_lat, w_lon, w_u, w_v, w_global)
+    u, v, inside = wind_at(k, wt, lat, lon, w_lat, w_lon, w_u, w_v, w_global)
     if not inside:
         return 0.0, np.nan, np.nan, np.nan, STATUS_OUT_OF_AREA
     tws = math.sqrt(u * u + v * v)
@@ -281,77 +307,189 @@ def manoeuvre_time(prev_label, label, tack_s, gybe_s):
 
 
 @numba.njit(cache=True)
-def arrival(t, f, length, speed):
-    """Arrival time (s): start ``t`` + manoeuvre time ``f`` + ``length`` (m) / ``speed`` (m/s)."""
-    return t + f + length / speed
+def unit_vector(lat, lon):
+    """Unit vector (x, y, z) of a point given in degrees (earth-centred, z to the north pole)."""
+    phi = lat * _DEG
+    lmb = lon * _DEG
+    c = math.cos(phi)
+    return c * math.cos(lmb), c * math.sin(lmb), math.sin(phi)
 
 
 @numba.njit(cache=True)
-def segment_geometry(lat1, lon1, lat2, lon2):
-    """Great-circle length (m, haversine as ``sailopt.geo.distance_m``), midpoint and course there.
+def node_vectors(lat, lon):
+    """:func:`unit_vector` of many points: an array of shape (n, 3)."""
+    out = np.empty((lat.shape[0], 3))
+    for q in range(lat.shape[0]):
+        out[q, 0], out[q, 1], out[q, 2] = unit_vector(lat[q], lon[q])
+    return out
+
+
+@numba.njit(cache=True)
+def sail_point(t, f, delta, x1, y1, z1, x2, y2, z2, w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
+    """Sail at fraction ``f`` of a great circle at time ``t``: :func:`sail` at that point and its course.
+
+    ``delta`` is the great circle's angle (rad) between the unit vectors ``(x1, y1, z1)`` and
+    ``(x2, y2, z2)``; the course is the circle's own (compass, rad) at the point. Returns
+    ``(speed_ms, tws_ms, twd_rad, twa_rad, status)`` as :func:`sail`, with ``STATUS_OUT_OF_TIME``
+    when ``t`` lies outside the forecast span.
+    """
+    k, wt, ok = time_weight(t, w_time)
+    if not ok:
+        return 0.0, np.nan, np.nan, np.nan, STATUS_OUT_OF_TIME
+    sd = math.sin(delta)
+    if sd > 1e-12:
+        a = math.sin((1.0 - f) * delta) / sd
+        b = math.sin(f * delta) / sd
+        ta = -math.cos((1.0 - f) * delta)
+        tb = math.cos(f * delta)
+    else:
+        a = 1.0 - f
+        b = f
+        ta = -1.0
+        tb = 1.0
+    x = a * x1 + b * x2
+    y = a * y1 + b * y2
+    z = a * z1 + b * z2
+    tx = ta * x1 + tb * x2
+    ty = ta * y1 + tb * y2
+    tz = ta * z1 + tb * z2
+    rho = math.sqrt(x * x + y * y)
+    lat = math.atan2(z, rho) * _RAD2DEG
+    lon = math.atan2(y, x) * _RAD2DEG
+    if rho > 1e-12:
+        east = (x * ty - y * tx) / rho
+        north = tz * rho - z * (x * tx + y * ty) / rho
+    else:  # at a pole every course is south (north pole) or north: take the meridian of the tangent
+        east = ty
+        north = -tx if z > 0 else tx
+    course = math.atan2(east, north) % (2.0 * math.pi)
+    return sail(k, wt, lat, lon, course, w_lat, w_lon, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+
+
+@numba.njit(cache=True)
+def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack_s, gybe_s,
+             w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
+    """Sail one great-circle leg from time ``t``: the route physics shared by search, evaluator and exports.
+
+    The boat leaves the leg's first point at ``t`` after the manoeuvre from ``label_in`` (-1: none)
+    to the label of the wind there, then sails the leg at its course in pieces of at most
+    ``piece_m`` metres and ``piece_s`` seconds. Each piece is timed by the midpoint rule: the boat
+    speed at the piece's middle, at the time the boat gets there (predicted with the previous
+    speed), gives the piece's time; a piece longer than ``1.5 piece_s`` at that speed is cut to
+    ``piece_s`` and timed again. A change of wind side between pieces (the wind crossing dead
+    downwind) adds its manoeuvre time there. Any sample with zero boat speed (no-go zone, calm),
+    outside the grid or outside the forecast span makes the leg unsailable.
+
+    Parameters
+    ----------
+    t : float
+        Time the boat reaches the leg's first point, s since 1970.
+    label_in : int
+        Label of the previous leg's last piece, -1 at the start of a route.
+    x1, y1, z1, x2, y2, z2 : float
+        Unit vectors of the leg's ends (:func:`unit_vector`).
+    length : float
+        Great-circle length, m (> 0).
+    piece_m, piece_s : float
+        Longest piece, m and s.
+    tack_s, gybe_s : float
+        Manoeuvre times, s.
 
     Returns
     -------
-    length_m, mid_lat, mid_lon, course : float
-        Length (m), midpoint (degrees, longitude continuous with ``lon1``) and the great-circle
-        course at the midpoint towards point 2 (rad, compass, in [0, 2 pi)).
+    t_end : float
+        Arrival time, s since 1970 (at an unsailable leg: the time of the failing sample).
+    status : int
+        ``STATUS_OK`` or the status of the failing sample.
+    first, last : int
+        Labels at the leg's start and on its last piece.
+    kind, inner_kind : int
+        Manoeuvre before the leg, and the last one made inside it (0 none, 1 tack, 2 gybe).
+    sail_s : float
+        Time under way on the leg (without manoeuvres), s.
+    tws, twd, twa : float
+        Wind at the leg's first point when the boat leaves it, as :func:`sail`.
     """
-    phi1 = lat1 * _DEG
-    phi2 = lat2 * _DEG
-    lmb1 = lon1 * _DEG
-    lmb2 = lon2 * _DEG
-    h = math.sin(0.5 * (phi2 - phi1)) ** 2 + math.cos(phi1) * math.cos(phi2) * math.sin(0.5 * (lmb2 - lmb1)) ** 2
-    h = min(max(h, 0.0), 1.0)
-    delta = 2.0 * math.asin(math.sqrt(h))
-    sin_delta = math.sin(delta)
-    if sin_delta > 1e-12:
-        a = math.sin(0.5 * delta) / sin_delta
-    else:
-        a = 0.5
-    x = a * (math.cos(phi1) * math.cos(lmb1) + math.cos(phi2) * math.cos(lmb2))
-    y = a * (math.cos(phi1) * math.sin(lmb1) + math.cos(phi2) * math.sin(lmb2))
-    z = a * (math.sin(phi1) + math.sin(phi2))
-    phim = math.atan2(z, math.hypot(x, y))
-    mlat = phim * _RAD2DEG
-    mlon = math.atan2(y, x) * _RAD2DEG
-    mlon = mlon + 360.0 * math.floor((lon1 - mlon) / 360.0 + 0.5)
-    dl = lmb2 - mlon * _DEG
-    yy = math.sin(dl) * math.cos(phi2)
-    xx = math.cos(phim) * math.sin(phi2) - math.sin(phim) * math.cos(phi2) * math.cos(dl)
-    course = math.atan2(yy, xx) % (2.0 * math.pi)
-    return EARTH_RADIUS_M * delta, mlat, mlon, course
+    delta = length / EARTH_RADIUS_M
+    sp, tws, twd, twa, st = sail_point(t, 0.0, delta, x1, y1, z1, x2, y2, z2,
+                                       w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+    if st != STATUS_OK:
+        return t, st, -1, -1, 0, 0, 0.0, tws, twd, twa
+    first = label_of(twa)
+    kind = manoeuvre_kind(label_in, first, tack_s, gybe_s)
+    t += manoeuvre_time(label_in, first, tack_s, gybe_s)
+    prev = first
+    inner = 0
+    v = sp
+    s = 0.0
+    sail_s = 0.0
+    while True:
+        remaining = length - s
+        dl = min(remaining, piece_m, v * piece_s)
+        for attempt in range(2):
+            tm = t + 0.5 * dl / v
+            vm, _, _, wam, st = sail_point(tm, (s + 0.5 * dl) / length, delta, x1, y1, z1, x2, y2, z2,
+                                           w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+            if st != STATUS_OK:
+                return tm, st, first, prev, kind, inner, sail_s, tws, twd, twa
+            if attempt == 0 and dl > 1.5 * vm * piece_s:
+                dl = vm * piece_s
+                v = vm
+                continue
+            break
+        lab = label_of(wam)
+        if (lab & 1) != (prev & 1):
+            inner = manoeuvre_kind(prev, lab, tack_s, gybe_s)
+            t += manoeuvre_time(prev, lab, tack_s, gybe_s)
+        t += dl / vm
+        sail_s += dl / vm
+        prev = lab
+        v = vm
+        if dl >= remaining:
+            break
+        s += dl
+    return t, STATUS_OK, first, prev, kind, inner, sail_s, tws, twd, twa
+
+
+@numba.njit(cache=True)
+def edge_lengths(xyz, indptr, dst):
+    """Great-circle length (m) of every CSR edge from the node unit vectors ``xyz`` (shape (n, 3))."""
+    m = dst.shape[0]
+    length = np.empty(m)
+    for u in range(indptr.shape[0] - 1):
+        for e in range(indptr[u], indptr[u + 1]):
+            d = dst[e]
+            length[e] = chord_length(xyz[u, 0], xyz[u, 1], xyz[u, 2], xyz[d, 0], xyz[d, 1], xyz[d, 2])
+    return length
+
+
+@numba.njit(cache=True)
+def chord_length(x1, y1, z1, x2, y2, z2):
+    """Great-circle length (m) between two unit vectors (the haversine of ``sailopt.geo.distance_m``)."""
+    dx = x2 - x1
+    dy = y2 - y1
+    dz = z2 - z1
+    half = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz)
+    return 2.0 * EARTH_RADIUS_M * math.asin(min(half, 1.0))
+
+
+@numba.njit(cache=True)
+def segment_time(t, lat1, lon1, lat2, lon2, piece_m, piece_s,
+                 w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
+    """Seconds to sail one leg started at ``t`` (s since 1970) with :func:`sail_leg`, no manoeuvre; inf if unsailable."""
+    x1, y1, z1 = unit_vector(lat1, lon1)
+    x2, y2, z2 = unit_vector(lat2, lon2)
+    length = chord_length(x1, y1, z1, x2, y2, z2)
+    if length == 0.0:
+        return 0.0
+    out = sail_leg(t, -1, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, 0.0, 0.0,
+                   w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+    if out[1] != STATUS_OK:
+        return np.inf
+    return out[0] - t
 
 
 # --------------------------------------------------------------------------- array kernels
-
-
-@numba.njit(cache=True)
-def segment_time(t, lat1, lon1, lat2, lon2, w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
-    """Seconds to sail one segment started at ``t`` (s since 1970) by the search's rule; inf if unsailable."""
-    length, mid_lat, mid_lon, course = segment_geometry(lat1, lon1, lat2, lon2)
-    k, wt, ok = time_weight(t, w_time)
-    if not ok:
-        return np.inf
-    speed, _, _, _, status = sail(k, wt, mid_lat, mid_lon, course, w_lat, w_lon, w_u, w_v, w_global,
-                                  p_twa, p_tws, p_bsp)
-    if status != STATUS_OK:
-        return np.inf
-    return length / speed
-
-
-@numba.njit(cache=True)
-def edge_geometry(lat, lon, indptr, dst):
-    """:func:`segment_geometry` of every CSR edge: four arrays of shape (m,) (length, mid lat, mid lon, course)."""
-    m = dst.shape[0]
-    length = np.empty(m)
-    mid_lat = np.empty(m)
-    mid_lon = np.empty(m)
-    course = np.empty(m)
-    for u in range(lat.shape[0]):
-        for e in range(indptr[u], indptr[u + 1]):
-            d = dst[e]
-            length[e], mid_lat[e], mid_lon[e], course[e] = segment_geometry(lat[u], lon[u], lat[d], lon[d])
-    return length, mid_lat, mid_lon, course
 
 
 @numba.njit(cache=True)
@@ -388,32 +526,37 @@ def polar_many(tws_ms, twa_rad, p_twa, p_tws, p_bsp):
 
 
 @numba.njit(cache=True)
-def sail_path(t0, length, mid_lat, mid_lon, course, new_leg, tack_s, gybe_s,
+def sail_path(t0, xyz, length, piece_m, piece_s, tack_s, gybe_s,
               w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
-    """Sail a polyline segment by segment with the search's rules.
+    """Sail a polyline leg by leg with :func:`sail_leg` (the search's physics).
 
     Parameters
     ----------
     t0 : float
         Departure, s since epoch.
-    length, mid_lat, mid_lon, course : ndarray, shape (s,)
-        Segment lengths (m), midpoints (degrees) and midpoint courses (rad).
-    new_leg : ndarray of bool, shape (s,)
-        False for a segment continuing the previous one (a piece of the same leg: no manoeuvre
-        between them).
+    xyz : ndarray, shape (s + 1, 3)
+        Unit vectors of the waypoints.
+    length : ndarray, shape (s,)
+        Leg lengths, m.
+    piece_m, piece_s : float
+        Longest piece, m and s.
     tack_s, gybe_s : float
         Manoeuvre times, s.
 
     Returns
     -------
     start : ndarray, shape (s + 1,)
-        Time the boat reaches each point, s since epoch (NaN after an unusable segment).
+        Time the boat reaches each point, s since epoch (NaN after an unusable leg).
     speed, tws, twd, twa : ndarray, shape (s,)
-        Per segment, as returned by :func:`sail`.
+        Per leg: mean boat speed under way (m/s), and the wind at the leg's first point when the
+        boat leaves it, as :func:`sail`.
     kind : ndarray of int8, shape (s,)
-        Manoeuvre before each segment (0 none, 1 tack, 2 gybe).
+        Manoeuvre of each leg (0 none, 1 tack, 2 gybe): the one before it, else the last one
+        inside it (the wind crossing dead downwind).
     status : ndarray of int8, shape (s,)
-        Segment status; evaluation stops at the first unusable segment.
+        Leg status; evaluation stops at the first unusable leg.
+    fail_time : float
+        Time of the failing sample, s since epoch (NaN when every leg is sailable).
     """
     s = length.shape[0]
     start = np.full(s + 1, np.nan)
@@ -427,28 +570,21 @@ def sail_path(t0, length, mid_lat, mid_lon, course, new_leg, tack_s, gybe_s,
     start[0] = t0
     prev = -1
     for q in range(s):
-        k, wt, ok = time_weight(t, w_time)
-        if not ok:
-            status[q] = STATUS_OUT_OF_TIME
-            break
-        sp, ws, wd, wa, st = sail(k, wt, mid_lat[q], mid_lon[q], course[q], w_lat, w_lon, w_u, w_v, w_global,
-                                  p_twa, p_tws, p_bsp)
-        speed[q] = sp
+        t_end, st, _, last, k0, k1, sail_s, ws, wd, wa = sail_leg(
+            t, prev, xyz[q, 0], xyz[q, 1], xyz[q, 2], xyz[q + 1, 0], xyz[q + 1, 1], xyz[q + 1, 2], length[q],
+            piece_m, piece_s, tack_s, gybe_s, w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
         tws[q] = ws
         twd[q] = wd
         twa[q] = wa
         status[q] = st
         if st != STATUS_OK:
-            break
-        lab = label_of(wa)
-        f = 0.0
-        if new_leg[q]:
-            kind[q] = manoeuvre_kind(prev, lab, tack_s, gybe_s)
-            f = manoeuvre_time(prev, lab, tack_s, gybe_s)
-        t = arrival(t, f, length[q], sp)
+            return start, speed, tws, twd, twa, kind, status, t_end
+        speed[q] = length[q] / sail_s
+        kind[q] = k0 if k0 != 0 else k1
+        t = t_end
         start[q + 1] = t
-        prev = lab
-    return start, speed, tws, twd, twa, kind, status
+        prev = last
+    return start, speed, tws, twd, twa, kind, status, np.nan
 
 
 # --------------------------------------------------------------------------- the search (one leg of the label-setting Dijkstra)
@@ -505,23 +641,24 @@ def heap_pop(hkey, hstate, pos, size):
 
 
 @numba.njit(cache=True)
-def relax_edges(u, label, t, pred_value, indptr, dst, length, mid_lat, mid_lon, course,
-           w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-           dist, pred, hkey, hstate, pos, size, counts):
-    """Relax the out-edges of node ``u`` entered with ``label`` (-1: no previous segment) at time ``t``."""
-    k, wt, ok = time_weight(t, w_time)
-    if not ok:
-        counts[STATUS_OUT_OF_TIME] += indptr[u + 1] - indptr[u]
-        return size
+def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piece_s,
+                w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
+                dist, pred, hkey, hstate, pos, size, counts):
+    """Relax the out-edges of node ``u`` entered with ``label`` (-1: no previous leg) at time ``t``.
+
+    Each edge is sailed with :func:`sail_leg`; it reaches the state (its end node, the label of
+    its last piece).
+    """
+    x1, y1, z1 = xyz[u, 0], xyz[u, 1], xyz[u, 2]
     for e in range(indptr[u], indptr[u + 1]):
-        speed, _, _, twa, status = sail(k, wt, mid_lat[e], mid_lon[e], course[e], w_lat, w_lon, w_u, w_v,
-                                                w_global, p_twa, p_tws, p_bsp)
+        d = dst[e]
+        a, status, _, last, _, _, _, _, _, _ = sail_leg(
+            t, label, x1, y1, z1, xyz[d, 0], xyz[d, 1], xyz[d, 2], length[e], piece_m, piece_s, tack_s, gybe_s,
+            w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
         if status != STATUS_OK:
             counts[status] += 1
             continue
-        lab = label_of(twa)
-        a = arrival(t, manoeuvre_time(label, lab, tack_s, gybe_s), length[e], speed)
-        s = dst[e] * 4 + lab
+        s = d * 4 + last
         if a < dist[s] and pos[s] != -2:
             dist[s] = a
             pred[s] = pred_value
@@ -530,12 +667,12 @@ def relax_edges(u, label, t, pred_value, indptr, dst, length, mid_lat, mid_lon, 
 
 
 @numba.njit(cache=True)
-def dijkstra_leg(indptr, dst, length, mid_lat, mid_lon, course,
-              w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-              src_node, src_label, src_time, target, settle_all):
+def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
+                 w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
+                 src_node, src_label, src_time, target, settle_all):
     """One leg: earliest arrival over (node, label) states from the given sources.
 
-    A source with label -1 is a node with no incoming segment (the start); its out-edges are
+    A source with label -1 is a node with no incoming leg (the start); its out-edges are
     relaxed without manoeuvre. Returns ``dist`` (s since epoch, inf if unreached; state
     ``4 * node + label``), ``pred`` (previous state, or ``-1 - q`` for a state leaving source
     ``q`` or being source ``q``) and ``counts`` (settled, then rejections by status code).
@@ -556,9 +693,9 @@ def dijkstra_leg(indptr, dst, length, mid_lat, mid_lon, course,
                 pred[s] = -1 - q
                 size = heap_update(hkey, hstate, pos, size, s, src_time[q])
         else:
-            size = relax_edges(src_node[q], -1, src_time[q], -1 - q, indptr, dst, length, mid_lat, mid_lon, course,
-                          w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-                          dist, pred, hkey, hstate, pos, size, counts)
+            size = relax_edges(src_node[q], -1, src_time[q], -1 - q, indptr, dst, xyz, length, piece_m, piece_s,
+                               w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
+                               dist, pred, hkey, hstate, pos, size, counts)
     target_settled = 0
     while size > 0:
         s, t, size = heap_pop(hkey, hstate, pos, size)
@@ -569,7 +706,7 @@ def dijkstra_leg(indptr, dst, length, mid_lat, mid_lon, course,
             if not settle_all or target_settled == 4:
                 break
             continue
-        size = relax_edges(u, s % 4, t, s, indptr, dst, length, mid_lat, mid_lon, course,
-                      w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-                      dist, pred, hkey, hstate, pos, size, counts)
+        size = relax_edges(u, s % 4, t, s, indptr, dst, xyz, length, piece_m, piece_s,
+                           w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
+                           dist, pred, hkey, hstate, pos, size, counts)
     return dist, pred, counts

@@ -12,27 +12,31 @@ fixed), arrival times ``t_1 .. t_n`` (hours after departure, ``t_0 = 0``).
 
 Variables
     ``lat_k, lon_k`` (degrees) of every movable waypoint, boxed within ``trust_radius_m`` of the
-    graph position, inside the forecast grid and the land raster; ``t_k`` (h), within the
-    forecast span for every waypoint a leg starts from.
+    graph position, inside the forecast grid and the land raster; ``t_k`` (h), and the times of
+    the pieces inside every leg, within the forecast span.
 Cost
     ``t_n``: the arrival time.
-Leg model (the evaluator's rule, with smooth interpolants)
-    For leg ``k`` (``P_k -> P_{k+1}``): great-circle length ``L_k``, midpoint ``M_k`` and course
-    ``c_k`` at the midpoint (the formulas of :func:`sailopt.routing.kernels.segment_geometry`);
-    wind ``(u, v)`` from a cubic B-spline of the forecast over (time, lat, lon), cropped to the
-    reachable box and time span, at ``(t_k, M_k)``; true wind angle on the leg's own side
-    ``a_k = pi + atan2(-s_k sin d_k, -cos d_k)`` with ``d_k = twd_k - c_k`` and ``s_k = +-1`` the
-    graph leg's tack (continuous through dead downwind, cut only at dead upwind); boat speed
-    ``v_k`` from a cubic B-spline of the polar over (TWA, TWS).
+Leg model (the route physics of :func:`sailopt.routing.kernels.sail_leg`, with smooth interpolants)
+    Leg ``k`` (``P_k -> P_{k+1}``, great-circle length ``L_k``) is cut into ``m_k`` pieces of
+    equal length, as many as its time under way on the starting route needs to keep pieces
+    within :data:`PIECES_PER_FORECAST_STEP` per forecast step. Piece ``j`` covers the fractions ``a_j .. b_j`` of the
+    leg between the times ``tau_j`` and ``tau_{j+1}`` (``tau_0 = t_k + f_k``, after the graph
+    route's manoeuvre ``f_k`` at ``P_k``; the last one is ``t_{k+1}``). At the piece's middle
+    (on the great circle, at its own course there) and at its middle time, the wind ``(u, v)``
+    comes from a cubic B-spline of the forecast over (time, lat, lon), cropped to the reachable
+    box and time span; the true wind angle on the leg's own side is
+    ``a = pi + atan2(-s_k sin d, -cos d)`` with ``d = twd - course`` and ``s_k = +-1`` the graph
+    leg's tack (continuous through dead downwind, cut only at dead upwind); the boat speed ``v``
+    comes from a cubic B-spline of the polar over (TWA, TWS).
 Constraints
-    * dynamics ``((t_{k+1} - t_k) - f_k) v_k = L_k`` where ``f_k`` is the graph route's manoeuvre
-      time at ``P_k`` (the same tacks and gybes, moved continuously);
-    * no-go zone: ``beat(tws_k) - 0.5° <= a_k <= min(run(tws_k) + 10°, 179.9°)`` with ``beat``
-      and ``run`` the polar's best-VMG angles (B-splines over TWS), which also keeps the tack
-      side ``s_k``;
+    * dynamics of every piece ``(tau_{j+1} - tau_j) v = (b_j - a_j) L_k`` (the implicit midpoint
+      rule of the pieces the check sails with the explicit one);
+    * no-go zone at every piece: ``beat(tws) - 0.5° <= a <= min(run(tws) + 10°, 179.9°)`` with
+      ``beat`` and ``run`` the polar's best-VMG angles (B-splines over TWS), which also keeps the
+      tack side ``s_k``: a leg the wind would turn into the no-go zone while the boat sails it
+      cannot be chosen;
     * ``min_leg_m <= L_k <= (1 - 1e-3) max_piece_m``, so the evaluator never splits a refined
-      leg and samples the wind exactly where the program does (the margin covers IPOPT's
-      constraint tolerance);
+      leg (the margin covers IPOPT's constraint tolerance);
     * land and obstacles: at points spaced ``sample_step_m`` along every leg that can reach
       them, a smooth signed distance to the nearest land or obstacle cell (Euclidean distance
       transform of the land raster with the obstacles burnt in, subsampled 2x, Gaussian-smoothed,
@@ -60,10 +64,12 @@ fewer manoeuvres than the graph route, never more.
 Acceptance
 ----------
 The solver's last iterate is sailed by :func:`sailopt.routing.evaluate.evaluate_path` (the
-search's exact, time-dependent evaluator, with ``max_piece_m``) and every leg is checked with
+search's physics, with ``max_piece_m``) and every leg is checked with
 :meth:`LandMask.segments_on_land` (exact on the land raster, as the roadmap's edges are) and
-:meth:`Obstacles.segments_blocked`. It replaces the graph
-route only when it is valid and faster; any solver error returns the graph route.
+:meth:`Obstacles.segments_blocked`. It replaces the graph route only when it is valid, faster
+in that physics, and faster in the independent fine-step check
+(:func:`sailopt.routing.sailcheck.sail_check`) than the graph route is there; any solver error
+returns the graph route.
 """
 
 from __future__ import annotations
@@ -82,11 +88,13 @@ from scipy.interpolate import make_interp_spline
 from scipy.ndimage import distance_transform_edt, gaussian_filter
 
 from sailopt.errors import NoRouteError
-from sailopt.geo import EARTH_RADIUS_M
+from sailopt.geo import EARTH_RADIUS_M, distance_m
 from sailopt.routing.evaluate import check_manoeuvre_times, evaluate_path
+from sailopt.routing.kernels import piece_limits
 from sailopt.routing.land import GLOBE_STEP_DEG, M_PER_DEG_LAT, LandMask
 from sailopt.routing.obstacles import Obstacles
 from sailopt.routing.route import Route
+from sailopt.routing.sailcheck import sail_check
 from sailopt.units import KNOT_MS
 from sailopt.weather.windfield import to_epoch_seconds
 
@@ -103,6 +111,11 @@ MAX_TWA_DEG = 179.9
 
 LAND_ATTEMPTS = 2
 """Solves tried when the refined route touches land or an obstacle (each with 3x denser samples, 2x buffer)."""
+
+PHYSICS_ATTEMPTS = 2
+"""Extra solves when a refined leg cannot be sailed in the route physics (the wind turns into the
+no-go zone between the program's pieces): that leg and its neighbours are then cut into the
+physics' own pieces (``kernels.piece_limits``) and the program is solved again."""
 
 _LAND_REJECTION = "rejected: refined route touches"
 
@@ -192,6 +205,14 @@ class RefineResult:
 
 class _Rejected(Exception):
     """Internal: the refinement cannot go on; the message is the reason."""
+
+
+class _Unsailable(_Rejected):
+    """Internal: leg ``leg`` of the program's result cannot be sailed in the route physics."""
+
+    def __init__(self, message: str, leg: int) -> None:
+        super().__init__(message)
+        self.leg = leg
 
 
 # --------------------------------------------------------------------------- interpolants
@@ -419,7 +440,7 @@ def refine_route(
     land_margin_m: float = 0.0,
     tack_time_s: float,
     gybe_time_s: float,
-    max_iter: int = 300,
+    max_iter: int = 600,
     max_piece_m: float | None = None,
     trust_radius_m: float | None = None,
     sample_step_m: float = 2000.0,
@@ -500,15 +521,29 @@ def refine_route(
 
     began = _time.perf_counter()
     graph_s = route.duration_s
+    graph_check = sail_check(route.lat, route.lon, wind, polar, route.time[0], tack_time_s=tack_s, gybe_time_s=gybe_s)
+    stats_check = {"check_graph_s": graph_check.duration_s if graph_check.sailable else math.inf}
     settings = _Settings(tack_s, gybe_s, float(land_margin_m), int(max_iter), piece, radius,
-                         float(sample_step_m), float(max_wall_time_s))
-    stats: dict[str, Any] = {}
+                         float(sample_step_m), float(max_wall_time_s), _program_piece_s(wind), piece_limits(wind, piece)[1],
+                         stats_check["check_graph_s"])
+    stats: dict[str, Any] = dict(stats_check)
     refined: Route | None = None
     try:
-        for attempt in range(LAND_ATTEMPTS):
-            refined, reason = _refine(route, wind, polar, land, obstacles, settings, stats)
-            stats["attempts"] = attempt + 1
-            if not reason.startswith(_LAND_REJECTION):
+        attempt = land_tries = 0
+        while True:
+            attempt += 1
+            stats["attempts"] = attempt
+            try:
+                refined, reason = _refine(route, wind, polar, land, obstacles, settings, stats)
+            except _Unsailable as exc:
+                if len(settings.dense_legs) >= PHYSICS_ATTEMPTS * 3:
+                    raise
+                _LOG.debug("refined leg %d cannot be sailed; the program samples it like the physics", exc.leg)
+                settings = dataclasses.replace(settings, dense_legs=settings.dense_legs | {exc.leg - 1, exc.leg,
+                                                                                           exc.leg + 1})
+                continue
+            land_tries += 1
+            if not reason.startswith(_LAND_REJECTION) or land_tries == LAND_ATTEMPTS:
                 break
             _LOG.debug("refined route touches land or an obstacle; denser land samples")
             settings = dataclasses.replace(settings, sample_step_m=settings.sample_step_m / 3.0,
@@ -550,7 +585,11 @@ class _Settings:
     radius_m: float
     sample_step_m: float
     max_wall_time_s: float
+    piece_s: float
+    dense_piece_s: float
+    graph_check_s: float = math.inf
     buffer_scale: float = 1.0
+    dense_legs: frozenset[int] = frozenset()
 
 
 def _unwrapped(lon: np.ndarray) -> np.ndarray:
@@ -644,7 +683,8 @@ def _drop_manoeuvres(
             cand_stats: dict[str, Any] = {}
             try:
                 cand, cand_reason = _refine(route, wind, polar, land, obstacles,
-                                            dataclasses.replace(cfg, max_wall_time_s=remaining), cand_stats, cand_start)
+                                            dataclasses.replace(cfg, max_wall_time_s=remaining, dense_legs=frozenset()),
+                                            cand_stats, cand_start)
             except Exception as exc:  # noqa: BLE001 - a failed candidate keeps the current best
                 _LOG.debug("dropping legs %d..%d failed: %s: %s", a, b, type(exc).__name__, exc)
                 continue
@@ -732,57 +772,47 @@ def _refine(
 
     speed_fn, beat_fn, run_fn = polar_interpolant(polar)
 
-    # ------------------------------------------------------------ one leg, symbolically
-    p = ca.MX.sym("p", 8)  # lat1, lon1, lat2, lon2 (deg), t1 (h), t2 (h), side (+-1), manoeuvre (h)
-    phi1, phi2 = p[0] * _DEG, p[2] * _DEG
-    dlmb = (p[3] - p[1]) * _DEG
-    h = ca.sin(0.5 * (phi2 - phi1)) ** 2 + ca.cos(phi1) * ca.cos(phi2) * ca.sin(0.5 * dlmb) ** 2
-    length = 2.0 * EARTH_RADIUS_M * ca.asin(ca.sqrt(h + 1e-30))
-    x = ca.cos(phi1) + ca.cos(phi2) * ca.cos(dlmb)
-    y = ca.cos(phi2) * ca.sin(dlmb)
-    z = ca.sin(phi1) + ca.sin(phi2)
-    phim = ca.atan2(z, ca.sqrt(x * x + y * y))
-    dm = ca.atan2(y, x)  # midpoint longitude relative to point 1, rad
-    dl = dlmb - dm
-    yy = ca.sin(dl) * ca.cos(phi2)
-    xx = ca.cos(phim) * ca.sin(phi2) - ca.sin(phim) * ca.cos(phi2) * ca.cos(dl)
-    norm = ca.sqrt(xx * xx + yy * yy + 1e-30)
-    sin_c, cos_c = yy / norm, xx / norm
-    uv = wind_fn(ca.vertcat(p[4], phim / _DEG, p[1] + dm / _DEG))
-    tws = ca.sqrt(uv[0] ** 2 + uv[1] ** 2 + 1e-12)
-    sin_w, cos_w = -uv[0] / tws, -uv[1] / tws  # direction the wind comes from
-    sin_d = sin_w * cos_c - cos_w * sin_c
-    cos_d = cos_w * cos_c + sin_w * sin_c
-    twa = 180.0 + ca.atan2(-p[6] * sin_d, -cos_d) / _DEG  # degrees on the leg's own side
-    tws_kn = tws / KNOT_MS
-    bsp = speed_fn(ca.vertcat(twa, tws_kn)) * KNOT_MS
-    dyn = ((p[5] - p[4]) * 3600.0 - p[7] * 3600.0) * bsp - length
-    low = twa - (beat_fn(tws_kn) - BEAT_SLACK_DEG)
-    high = ca.fmin(run_fn(tws_kn) + RUN_MARGIN_DEG, MAX_TWA_DEG) - twa
-    leg_fn = ca.Function("sailopt_leg", [p], [ca.vertcat(dyn / cfg.piece_m, low / 10.0, high / 10.0, length / cfg.piece_m)])
+    # ------------------------------------------------------------ the pieces of the legs
+    pieces = _pieces(start, cfg)
+    piece_fn, length_fn = _piece_functions(wind_fn, speed_fn, beat_fn, run_fn, cfg.piece_m)
 
     # ------------------------------------------------------------ decision variables
     free = np.flatnonzero(~fixed)
     s_lat = np.maximum(lat_hi[free] - lat_lo[free], 1e-9)
     s_lon = np.maximum(lon_hi[free] - lon_lo[free], 1e-9)
     duration_h = start.duration_s / 3600.0
-    xv = ca.MX.sym("x", 2 * free.size + n - 1)
+    n_inner = int(np.sum(pieces.count - 1))
+    xv = ca.MX.sym("x", 2 * free.size + n_inner + n - 1)
     lat_e = [ca.MX(float(v)) for v in lat0]
     lon_e = [ca.MX(float(v)) for v in lon0]
     for q, k in enumerate(free):
         lat_e[k] = lat_lo[k] + s_lat[q] * xv[q]
         lon_e[k] = lon_lo[k] + s_lon[q] * xv[free.size + q]
-    t_e = [ca.MX(0.0), *(duration_h * xv[2 * free.size + k] for k in range(n - 1))]
-    lat_m, lon_m, t_m = ca.horzcat(*lat_e), ca.horzcat(*lon_e), ca.horzcat(*t_e)
+    first_t = 2 * free.size + n_inner
+    t_e = [ca.MX(0.0), *(duration_h * xv[first_t + k] for k in range(n - 1))]
+    lat_m, lon_m = ca.horzcat(*lat_e), ca.horzcat(*lon_e)
     side = np.where(start.tack[:-1] >= 0, 1.0, -1.0)
     kinds = start.manoeuvres[:-1]
     f_h = np.select([kinds == "tack", kinds == "gybe"], [cfg.tack_s, cfg.gybe_s], 0.0) / 3600.0
-    args = ca.vertcat(lat_m[:-1], lon_m[:-1], lat_m[1:], lon_m[1:], t_m[:-1], t_m[1:],
-                      ca.DM(side).T, ca.DM(f_h).T)
-    legs = leg_fn.map(n - 1)(args)
-    g_parts = [ca.vec(legs[0, :]), ca.vec(legs[1, :]), ca.vec(legs[2, :]), ca.vec(legs[3, :])]
-    lbg = [np.zeros(n - 1), np.zeros(n - 1), np.zeros(n - 1), np.full(n - 1, _MIN_LEG_M / cfg.piece_m)]
-    ubg = [np.zeros(n - 1), np.full(n - 1, np.inf), np.full(n - 1, np.inf), np.full(n - 1, 1.0 - _PIECE_SLACK)]
+    tau_a, tau_b, inner = [], [], 2 * free.size
+    for k in range(n - 1):  # piece times: after the manoeuvre at the leg's start, then the inner ones
+        times = [t_e[k] + f_h[k]]
+        for _ in range(int(pieces.count[k]) - 1):
+            times.append(duration_h * xv[inner])
+            inner += 1
+        times.append(t_e[k + 1])
+        tau_a += times[:-1]
+        tau_b += times[1:]
+    leg_of = pieces.leg.tolist()
+    args = ca.vertcat(lat_m[0, leg_of], lon_m[0, leg_of], lat_m[0, [k + 1 for k in leg_of]],
+                      lon_m[0, [k + 1 for k in leg_of]], ca.DM(pieces.frac_a).T, ca.DM(pieces.frac_b).T,
+                      ca.horzcat(*tau_a), ca.horzcat(*tau_b), ca.DM(side[pieces.leg]).T)
+    out = piece_fn.map(pieces.leg.size)(args)
+    lengths = length_fn.map(n - 1)(ca.vertcat(lat_m[:-1], lon_m[:-1], lat_m[1:], lon_m[1:]))
+    n_p = pieces.leg.size
+    g_parts = [ca.vec(out[0, :]), ca.vec(out[1, :]), ca.vec(out[2, :]), ca.vec(lengths)]
+    lbg = [np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.full(n - 1, _MIN_LEG_M / cfg.piece_m)]
+    ubg = [np.zeros(n_p), np.full(n_p, np.inf), np.full(n_p, np.inf), np.full(n - 1, 1.0 - _PIECE_SLACK)]
 
     # ------------------------------------------------------------ land and obstacles
     n_samples = 0
@@ -819,11 +849,12 @@ def _refine(
     x0 = np.concatenate([
         (lat0[free] - lat_lo[free]) / s_lat,
         (lon0[free] - lon_lo[free]) / s_lon,
+        pieces.inner_times_h / duration_h,
         np.asarray(start.elapsed_s[1:], dtype=float) / 3600.0 / duration_h,
     ])
     t_cap = min(t_max_h, (float(w_time[-1]) - t_depart) / 3600.0) / duration_h
-    lbx = np.concatenate([np.zeros(2 * free.size), np.zeros(n - 1)])
-    ubx = np.concatenate([np.ones(2 * free.size), np.full(n - 2, t_cap), [np.inf]])
+    lbx = np.zeros(x0.size)
+    ubx = np.concatenate([np.ones(2 * free.size), np.full(n_inner + n - 1, t_cap)])
     g = ca.vertcat(*g_parts)
     solver = ca.nlpsol("sailopt_refine", "ipopt", {"x": xv, "f": xv[-1], "g": g}, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
@@ -851,6 +882,118 @@ def _refine(
     return _check(route, wind, polar, lat_r, lon_r, t_depart, exact_land, obstacles, cfg, stats, start.via_index)
 
 
+@dataclass(frozen=True)
+class _Pieces:
+    """How the program cuts the legs into pieces (the route physics' pieces, fixed in number).
+
+    ``count[k]`` pieces for leg ``k``; per piece, its ``leg`` and the fractions ``frac_a`` ..
+    ``frac_b`` of the leg it covers; ``inner_times_h`` the starting values of the piece times
+    inside the legs (h after departure, leg by leg).
+    """
+
+    count: np.ndarray
+    leg: np.ndarray
+    frac_a: np.ndarray
+    frac_b: np.ndarray
+    inner_times_h: np.ndarray
+
+
+PIECES_PER_FORECAST_STEP = 2
+"""Pieces of a leg per forecast time step in the program (at least).
+
+Between two valid times the forecast's wind is linear in time, so a piece spanning at most half
+a step is timed by the midpoint rule to second order in the wind's change; the program's result
+is then sailed with the exact physics (pieces of ``kernels.piece_limits``) and the fine-step
+check. Measured on the shipped sample's default route (legs of ~3 h in 3 h steps): one piece per
+leg leaves the refined route 0.13% slower than pieces of 10 min, two pieces 0.006%, at 1/30 of
+the cost (2.5 s against 78 s: the program's cost grows with its pieces' wind spline calls)."""
+
+
+def _program_piece_s(wind: Any) -> float:
+    """Longest piece of the program, s: the forecast's shortest step over :data:`PIECES_PER_FORECAST_STEP`."""
+    times = to_epoch_seconds(wind.time)
+    step = float(np.min(np.diff(times))) if times.size > 1 else math.inf
+    return min(step / PIECES_PER_FORECAST_STEP, 6 * 3600.0)
+
+
+def _pieces(start: Route, cfg: _Settings) -> _Pieces:
+    """Pieces of equal length per leg, as many as its time under way on ``start`` needs (``cfg.piece_s``; the
+    physics' own ``cfg.dense_piece_s`` on ``cfg.dense_legs``)."""
+    elapsed = np.asarray(start.elapsed_s, dtype=float)
+    kinds = start.manoeuvres[:-1]
+    f_s = np.select([kinds == "tack", kinds == "gybe"], [cfg.tack_s, cfg.gybe_s], 0.0)
+    under_way = np.maximum(np.diff(elapsed) - f_s, 0.0)
+    piece_s = np.full(under_way.size, cfg.piece_s)
+    dense = [k for k in cfg.dense_legs if 0 <= k < under_way.size]
+    piece_s[dense] = cfg.dense_piece_s
+    count = np.maximum(1, np.ceil(under_way / piece_s - 1e-9)).astype(np.int64)
+    leg = np.repeat(np.arange(count.size), count)
+    first = np.concatenate([[0], np.cumsum(count)[:-1]])
+    j = np.arange(leg.size) - first[leg]
+    frac_a = j / count[leg]
+    frac_b = (j + 1) / count[leg]
+    inner = j > 0
+    begin = elapsed[:-1] + f_s
+    inner_times = (begin[leg] + frac_a * under_way[leg])[inner] / 3600.0
+    return _Pieces(count, leg, frac_a, frac_b, inner_times)
+
+
+def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, piece_m: float) -> tuple[Any, Any]:
+    """CasADi Functions of one piece (the route physics' midpoint rule) and of one leg's length.
+
+    ``piece([lat1, lon1, lat2, lon2, fa, fb, ta, tb, side])`` for the piece ``fa..fb`` of the leg
+    ``(lat1, lon1) -> (lat2, lon2)`` (degrees) sailed from ``ta`` to ``tb`` (h after departure) on
+    the tack ``side`` (+-1) gives the scaled residual ``((tb - ta) v - (fb - fa) L) / piece_m``
+    (``v`` the polar speed at the piece's middle, at the middle time) and the scaled margins to
+    the beat and run angles there. ``length([lat1, lon1, lat2, lon2])`` is ``L / piece_m``.
+    """
+    import casadi as ca
+
+    p = ca.MX.sym("p", 9)
+    phi1, phi2 = p[0] * _DEG, p[2] * _DEG
+    dlmb = (p[3] - p[1]) * _DEG
+    length = _gc_length(phi1, phi2, dlmb)
+    # unit vectors with point 1 on the meridian 0 (longitudes relative to it stay continuous)
+    p1 = ca.vertcat(ca.cos(phi1), 0.0, ca.sin(phi1))
+    p2 = ca.vertcat(ca.cos(phi2) * ca.cos(dlmb), ca.cos(phi2) * ca.sin(dlmb), ca.sin(phi2))
+    delta = length / EARTH_RADIUS_M
+    fm = 0.5 * (p[4] + p[5])
+    sin_delta = ca.fmax(ca.sin(delta), 1e-12)  # legs are >= _MIN_LEG_M long; keeps an infeasible iterate finite
+    xyz = (ca.sin((1.0 - fm) * delta) * p1 + ca.sin(fm * delta) * p2) / sin_delta
+    tangent = -ca.cos((1.0 - fm) * delta) * p1 + ca.cos(fm * delta) * p2
+    x, y, z = xyz[0], xyz[1], xyz[2]
+    rho = ca.sqrt(x * x + y * y + 1e-30)
+    east = (x * tangent[1] - y * tangent[0]) / rho
+    north = tangent[2] * rho - z * (x * tangent[0] + y * tangent[1]) / rho
+    norm = ca.sqrt(east * east + north * north + 1e-30)
+    sin_c, cos_c = east / norm, north / norm
+    lat_m = ca.atan2(z, rho) / _DEG
+    lon_m = p[1] + ca.atan2(y, x) / _DEG
+    uv = wind_fn(ca.vertcat(0.5 * (p[6] + p[7]), lat_m, lon_m))
+    tws = ca.sqrt(uv[0] ** 2 + uv[1] ** 2 + 1e-12)
+    sin_w, cos_w = -uv[0] / tws, -uv[1] / tws  # direction the wind comes from
+    sin_d = sin_w * cos_c - cos_w * sin_c
+    cos_d = cos_w * cos_c + sin_w * sin_c
+    twa = 180.0 + ca.atan2(-p[8] * sin_d, -cos_d) / _DEG  # degrees on the leg's own side
+    tws_kn = tws / KNOT_MS
+    bsp = speed_fn(ca.vertcat(twa, tws_kn)) * KNOT_MS
+    dyn = (p[7] - p[6]) * 3600.0 * bsp - (p[5] - p[4]) * length
+    low = twa - (beat_fn(tws_kn) - BEAT_SLACK_DEG)
+    high = ca.fmin(run_fn(tws_kn) + RUN_MARGIN_DEG, MAX_TWA_DEG) - twa
+    piece = ca.Function("sailopt_piece", [p], [ca.vertcat(dyn / piece_m, low / 10.0, high / 10.0)])
+    q = ca.MX.sym("q", 4)
+    leg_length = _gc_length(q[0] * _DEG, q[2] * _DEG, (q[3] - q[1]) * _DEG)
+    return piece, ca.Function("sailopt_leg_length", [q], [leg_length / piece_m])
+
+
+def _gc_length(phi1: Any, phi2: Any, dlmb: Any) -> Any:
+    """Great-circle length (m, haversine) between latitudes ``phi1``, ``phi2`` (rad) ``dlmb`` (rad) apart, symbolically."""
+    import casadi as ca
+
+    h = ca.sin(0.5 * (phi2 - phi1)) ** 2 + ca.cos(phi1) * ca.cos(phi2) * ca.sin(0.5 * dlmb) ** 2
+    return 2.0 * EARTH_RADIUS_M * ca.asin(ca.sqrt(h + 1e-30))
+
+
 _PIECE_SLACK = 1e-3
 """Refined legs stay this fraction below ``max_piece_m``: IPOPT meets constraints to about 1e-4
 (relative), and a leg even a millimetre over the piece length would be split by the evaluator,
@@ -870,7 +1013,12 @@ def _check(
         refined = evaluate_path(lat, lon, wind, polar, t_depart, cfg.tack_s, cfg.gybe_s, cfg.piece_m,
                                 via_index=via_index)
     except (NoRouteError, ValueError) as exc:
-        raise _Rejected(f"refined route cannot be sailed ({stats.get('status')}): {exc}") from exc
+        text = f"refined route cannot be sailed ({stats.get('status')}): {exc}"
+        leg = getattr(exc, "segment_index", None)
+        unsplit = bool(np.all(distance_m(lat[:-1], lon[:-1], lat[1:], lon[1:]) <= cfg.piece_m))
+        if leg is not None and unsplit and leg not in cfg.dense_legs:
+            raise _Unsailable(text, leg) from exc
+        raise _Rejected(text) from exc
     if land is not None and np.any(land.segments_on_land(lat[:-1], lon[:-1], lat[1:], lon[1:])):
         return refined, f"{_LAND_REJECTION} land or its margin ({stats.get('status')})"
     if obstacles is not None and np.any(obstacles.segments_blocked(lat[:-1], lon[:-1], lat[1:], lon[1:])):
@@ -878,5 +1026,13 @@ def _check(
     gain = route.duration_s - refined.duration_s
     if not gain > 0:
         return refined, f"not faster: refined {refined.duration_s:.1f} s >= graph {route.duration_s:.1f} s"
+    check = sail_check(refined.lat, refined.lon, wind, polar, t_depart, tack_time_s=cfg.tack_s,
+                       gybe_time_s=cfg.gybe_s)
+    stats["check_refined_s"] = check.duration_s
+    if not check.sailable:
+        return refined, f"rejected: the fine-step check cannot sail the refined route: {check.reason}"
+    if not check.duration_s < cfg.graph_check_s:
+        return refined, (f"not faster in the fine-step check: refined {check.duration_s:.1f} s >= "
+                         f"graph {cfg.graph_check_s:.1f} s")
     return refined, (f"accepted: {gain:.1f} s ({100 * gain / route.duration_s:.3f} %) faster "
                      f"({stats.get('status')})")

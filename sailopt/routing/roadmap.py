@@ -462,11 +462,12 @@ def build_roadmap(
     w_args = kernels.wind_arrays(wind)
     p_args = kernels.polar_arrays(polar)
     t_ref = float(epoch_seconds(time_ref))
+    pieces = kernels.piece_limits(wind)
 
     def motion_cost(x1: float, y1: float, x2: float, y2: float) -> float:
-        # the search's own compiled segment rule, on plain floats (~µs per call)
+        # the search's own compiled leg physics, on plain floats
         return kernels.segment_time(t_ref, proj.lat0_deg + y1 / ky, proj.lon0_deg + x1 / kx,
-                                    proj.lat0_deg + y2 / ky, proj.lon0_deg + x2 / kx, *w_args, *p_args)
+                                    proj.lat0_deg + y2 / ky, proj.lon0_deg + x2 / kx, *pieces, *w_args, *p_args)
 
     bx, by = proj.forward(np.array(box[:2] * 2), np.array([box[2], box[2], box[3], box[3]]))
     ompl_map = grow_roadmap(

@@ -2,33 +2,33 @@
 
 Cost model (shared with :func:`sailopt.routing.evaluate.evaluate_path`)
 ------------------------------------------------------------------------
-* A segment (directed edge) costs ``length / speed``: its great-circle length over the polar
-  boat speed at the true wind speed and angle of the wind sampled at the segment's
-  **midpoint**, at the time the boat **starts** the segment (reaches its first node), against the
-  great-circle course at that midpoint. One wind value per segment is the paper's "constant real
-  wind along a segment" hypothesis; taking it at the start time keeps the cost causal and
-  non-circular. A segment whose boat speed is zero (no-go zone, calm), that starts outside the
-  forecast's time span or whose midpoint is outside its grid cannot be used (infinite cost).
+* A segment (directed edge) is sailed with :func:`sailopt.routing.kernels.sail_leg`, the one
+  route physics: on its great circle, in pieces of at most the wind grid's resolution and a
+  few minutes (:func:`~sailopt.routing.kernels.piece_limits`), each timed with the wind where
+  and when the boat sails it. A segment with a piece in the no-go zone or a calm at that time,
+  or a piece outside the forecast's span or grid, cannot be used (infinite cost).
 * Between consecutive segments the paper's ``t(seg_{i-1}, seg_i) = f`` is added at the node
-  joining them, before the second segment. Every segment is labelled by its wind side (sign of
+  joining them, before the second segment. Every piece is labelled by its wind side (sign of
   the TWA: starboard or port) and by upwind (``|TWA| < 90°``) or downwind, so ``f`` depends on
-  the two labels only: same side, nothing; side change with both upwind, a tack (the bow
-  crosses the wind); both downwind, a gybe (the stern crosses); one upwind and one downwind,
-  the boat may turn either way, so ``f = min(tack, gybe)``. There is no manoeuvre before the
-  first segment. At a via point the boat sails on: the manoeuvre rule applies across it.
-* Lengths, midpoints and courses are recomputed from the node positions with the evaluator's
-  own kernel (haversine, as ``Graph.from_edges``), so a found route's duration equals
-  ``evaluate_path`` of its nodes to the last bit; ``Graph.length_m`` and ``bearing_rad`` are not
-  read.
+  the label of the first segment's last piece and the second one's start only: same side,
+  nothing; side change with both upwind, a tack (the bow crosses the wind); both downwind, a
+  gybe (the stern crosses); one upwind and one downwind, the boat may turn either way, so
+  ``f = min(tack, gybe)``. There is no manoeuvre before the first segment. At a via point the
+  boat sails on: the manoeuvre rule applies across it.
+* Lengths are recomputed from the node positions with the evaluator's own kernel, so a found
+  route's duration equals ``evaluate_path`` of its nodes to the last bit; ``Graph.length_m`` and
+  ``bearing_rad`` are not read.
 
 Algorithm
 ---------
 Label-setting Dijkstra on the earliest arrival time over the states (node, label): 4 per node,
 so memory is O(n + m). From a settled state (node ``u``, label ``l``) reached at ``t``, an edge
-``e`` with label ``l_e`` (its TWA at time ``t``) reaches ``(v, l_e)`` at
-``t + f(l, l_e) + length_e / speed_e(t)``. This is exact under the FIFO assumption — leaving a
-state later never arrives earlier — which holds when the wind changes slowly relative to the
-segment durations; a steady wind (any spatial variation) satisfies it exactly. The inner loop
+``e`` reaches ``(v, l_e)`` at
+``sail_leg(e, t, l)``, with the label of the edge's last piece. This is exact under the FIFO
+assumption — leaving a state later never arrives earlier — which a steady wind (any spatial
+variation) satisfies exactly and a changing wind need not (a boat that waits for a shift can
+arrive first); docs/route-physics.md measures how often it fails on real forecasts and what
+waiting would gain. The inner loop
 is compiled with numba over CSR arrays with an indexed binary heap (decrease-key), times in
 float64 seconds since 1970.
 
@@ -144,7 +144,8 @@ def fastest_route(
     lon = np.ascontiguousarray(graph.lon, dtype=np.float64)
     indptr = np.ascontiguousarray(graph.indptr, dtype=np.int64)
     dst = np.ascontiguousarray(graph.dst, dtype=np.int32)
-    geometry = kernels.edge_geometry(lat, lon, indptr, dst)
+    xyz = kernels.node_vectors(lat, lon)
+    geometry = (xyz, kernels.edge_lengths(xyz, indptr, dst), *kernels.piece_limits(wind))
     t_prepared = _time.perf_counter()
 
     legs = []
