@@ -47,3 +47,19 @@ def class40(shared_data: Path):
     if not path.is_file():
         pytest.skip(f"{path} not found")
     return read_polar(path)
+
+
+@pytest.fixture(scope="session")
+def sails_as_claimed():
+    """``check(route, wind, polar)``: asserts the fine-step check sails the route in its claimed time (0.5%)."""
+    return _assert_sails_as_claimed
+
+
+def _assert_sails_as_claimed(route, wind, polar, tolerance: float = 0.005):
+    from sailopt.routing.sailcheck import sail_check
+
+    check = sail_check(route.lat, route.lon, wind, polar, route.time[0], tack_time_s=route.tack_time_s,
+                       gybe_time_s=route.gybe_time_s)
+    assert check.sailable, check.reason
+    assert abs(check.duration_s / route.duration_s - 1.0) <= tolerance, (check.duration_s, route.duration_s)
+    return check

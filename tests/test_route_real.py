@@ -113,13 +113,15 @@ def test_the_checker_sees_land(ocean_zip):
     assert legs_on_land([48.0, 48.0, 47.0], [-6.0, -5.5, -5.5], ocean_zip) == []
 
 
-def test_sample_passage_never_crosses_land(repo_root, ocean_zip):
+def test_sample_passage_never_crosses_land(repo_root, ocean_zip, sails_as_claimed):
     wind = open_forecast([repo_root / "weather_samples" / "gfs-synthetic-biscay-0p25.grb2"])
-    route = plan_route(wind, robotic_sailboat_polar(), [(47.3, -3.6), (43.7, -8.3)], wind.time[0], nodes=1500).route
+    polar = robotic_sailboat_polar()
+    route = plan_route(wind, polar, [(47.3, -3.6), (43.7, -8.3)], wind.time[0], nodes=1500).route
     assert legs_on_land(route.lat, route.lon, ocean_zip) == []
+    sails_as_claimed(route, wind, polar)
 
 
-def test_rounding_ushant_never_crosses_land(ne_atlantic, class40, ocean_zip):
+def test_rounding_ushant_never_crosses_land(ne_atlantic, class40, ocean_zip, sails_as_claimed):
     # Bay of Biscay -> western Channel: the route has to go round Finistère and Ushant
     points = [(47.6, -4.2), (49.9, -3.5)]
     plan = plan_route(ne_atlantic, class40, points, ne_atlantic.time[4], nodes=3000)
@@ -127,9 +129,10 @@ def test_rounding_ushant_never_crosses_land(ne_atlantic, class40, ocean_zip):
     # round the mainland's western tip (Pointe de Corsen, 4.79W), via the Chenal du Four or off Ushant
     assert (route.lon.min() + 180) % 360 - 180 < -4.79
     assert legs_on_land(route.lat, route.lon, ocean_zip) == []
+    sails_as_claimed(route, ne_atlantic, class40)
 
 
-def test_real_forecast_is_direction_dependent(ne_atlantic, class40, ocean_zip):
+def test_real_forecast_is_direction_dependent(ne_atlantic, class40, ocean_zip, sails_as_claimed):
     a, b = (47.0, -5.5), (43.8, -8.5)
     depart = ne_atlantic.time[0]
     there = plan_route(ne_atlantic, class40, [a, b], depart, nodes=1500).route
@@ -138,12 +141,26 @@ def test_real_forecast_is_direction_dependent(ne_atlantic, class40, ocean_zip):
     assert there.great_circle_m == pytest.approx(back.great_circle_m)
     for route in (there, back):
         assert legs_on_land(route.lat, route.lon, ocean_zip) == []
+        sails_as_claimed(route, ne_atlantic, class40)
 
 
-def test_via_points_on_a_real_forecast(ne_atlantic, class40, ocean_zip):
+def test_via_points_on_a_real_forecast(ne_atlantic, class40, ocean_zip, sails_as_claimed):
     via = [(46.0, -7.0), (45.0, -5.0)]
     route = plan_route(ne_atlantic, class40, [(47.0, -5.5), *via, (43.8, -8.5)], ne_atlantic.time[0], nodes=1500).route
     assert len(route.via_index) == 2
     for k, (lat, lon) in zip(route.via_index, via, strict=True):
         assert route.lat[k] == pytest.approx(lat) and (route.lon[k] - lon) % 360 == pytest.approx(0.0, abs=1e-9)
     assert legs_on_land(route.lat, route.lon, ocean_zip) == []
+    sails_as_claimed(route, ne_atlantic, class40)
+
+
+@pytest.mark.parametrize(("points", "offset_h"), [
+    ([(47.0, -5.5), (43.8, -8.5)], 0),  # Bay of Biscay: the wind veers by 80 deg within 3 h
+    ([(49.0, -6.0), (46.0, -12.0)], 24),  # western approaches: a front, 100 deg
+])
+def test_frontal_passages_sail_as_claimed(ne_atlantic, class40, points, offset_h, sails_as_claimed):
+    depart = ne_atlantic.time[0] + np.timedelta64(offset_h, "h")
+    plan = plan_route(ne_atlantic, class40, points, depart, tack_time_s=0.0, gybe_time_s=0.0)
+    for route in (plan.graph_route, plan.route):
+        check = sails_as_claimed(route, ne_atlantic, class40)
+    assert check.max_wind_shift_deg() >= 30.0  # it is a frontal passage

@@ -130,6 +130,20 @@ def piece_limits(wind: Any, max_piece_m: float | None = None) -> tuple[float, fl
     return piece_m, min(PIECE_MAX_S, step / PIECES_PER_FORECAST_STEP)
 
 
+def speed_bound_ms(wind: Any, polar: Any) -> float:
+    """A boat speed (m/s) the polar never exceeds in this forecast's wind: the search's A* bound.
+
+    The table's largest speed over the columns up to the forecast's strongest wind, and at that
+    wind (the polar is bilinear, so no interpolated speed lies above the table values around it;
+    above its last column the table is held).
+    """
+    p_twa, p_tws, p_bsp = polar_arrays(polar)
+    tws_max = wind.max_speed_ms() / KNOT_MS
+    at_max = max(polar_kn(tws_max, float(a), p_twa, p_tws, p_bsp) for a in p_twa)
+    below = p_bsp[:, p_tws <= tws_max]
+    return max(at_max, float(below.max()) if below.size else 0.0) * KNOT_MS
+
+
 # --------------------------------------------------------------------------- scalar kernels
 
 
@@ -643,11 +657,11 @@ def heap_pop(hkey, hstate, pos, size):
 @numba.njit(cache=True)
 def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piece_s,
                 w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-                dist, pred, hkey, hstate, pos, size, counts):
+                dist, pred, hkey, hstate, pos, size, counts, h):
     """Relax the out-edges of node ``u`` entered with ``label`` (-1: no previous leg) at time ``t``.
 
     Each edge is sailed with :func:`sail_leg`; it reaches the state (its end node, the label of
-    its last piece).
+    its last piece), keyed in the heap by its arrival plus the heuristic ``h`` of its node.
     """
     x1, y1, z1 = xyz[u, 0], xyz[u, 1], xyz[u, 2]
     for e in range(indptr[u], indptr[u + 1]):
@@ -662,22 +676,31 @@ def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piec
         if a < dist[s] and pos[s] != -2:
             dist[s] = a
             pred[s] = pred_value
-            size = heap_update(hkey, hstate, pos, size, s, a)
+            size = heap_update(hkey, hstate, pos, size, s, a + h[d])
     return size
 
 
 @numba.njit(cache=True)
 def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
                  w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-                 src_node, src_label, src_time, target, settle_all):
-    """One leg: earliest arrival over (node, label) states from the given sources.
+                 src_node, src_label, src_time, target, settle_all, speed_bound):
+    """One leg: earliest arrival over (node, label) states from the given sources (A*).
 
     A source with label -1 is a node with no incoming leg (the start); its out-edges are
-    relaxed without manoeuvre. Returns ``dist`` (s since epoch, inf if unreached; state
+    relaxed without manoeuvre. States are settled in the order of arrival time plus the
+    great-circle distance to ``target`` over ``speed_bound`` (m/s, no boat speed in the forecast
+    is higher; 0 or inf: plain Dijkstra): a consistent lower bound, so every settled state is
+    final and the result is Dijkstra's. Returns ``dist`` (s since epoch, inf if unreached; state
     ``4 * node + label``), ``pred`` (previous state, or ``-1 - q`` for a state leaving source
     ``q`` or being source ``q``) and ``counts`` (settled, then rejections by status code).
     """
-    n_states = (indptr.shape[0] - 1) * 4
+    n_nodes = indptr.shape[0] - 1
+    h = np.zeros(n_nodes)
+    if speed_bound > 0.0 and speed_bound < np.inf:
+        tx, ty, tz = xyz[target, 0], xyz[target, 1], xyz[target, 2]
+        for u in range(n_nodes):
+            h[u] = chord_length(xyz[u, 0], xyz[u, 1], xyz[u, 2], tx, ty, tz) / speed_bound
+    n_states = n_nodes * 4
     dist = np.full(n_states, np.inf)
     pred = np.full(n_states, -1, dtype=np.int64)
     pos = np.full(n_states, -1, dtype=np.int64)
@@ -691,14 +714,15 @@ def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
             if src_time[q] < dist[s]:
                 dist[s] = src_time[q]
                 pred[s] = -1 - q
-                size = heap_update(hkey, hstate, pos, size, s, src_time[q])
+                size = heap_update(hkey, hstate, pos, size, s, src_time[q] + h[src_node[q]])
         else:
             size = relax_edges(src_node[q], -1, src_time[q], -1 - q, indptr, dst, xyz, length, piece_m, piece_s,
                                w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-                               dist, pred, hkey, hstate, pos, size, counts)
+                               dist, pred, hkey, hstate, pos, size, counts, h)
     target_settled = 0
     while size > 0:
-        s, t, size = heap_pop(hkey, hstate, pos, size)
+        s, _, size = heap_pop(hkey, hstate, pos, size)
+        t = dist[s]
         counts[0] += 1
         u = s // 4
         if u == target:
@@ -708,5 +732,5 @@ def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
             continue
         size = relax_edges(u, s % 4, t, s, indptr, dst, xyz, length, piece_m, piece_s,
                            w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-                           dist, pred, hkey, hstate, pos, size, counts)
+                           dist, pred, hkey, hstate, pos, size, counts, h)
     return dist, pred, counts

@@ -129,6 +129,16 @@ _HELD_COLUMNS = 3
 _SPLINE_POINTS = 4
 """Fewest grid points per axis that CasADi's cubic B-spline accepts."""
 
+WIND_SPLINE_KNOTS = (3, 1, 1)
+"""Points per forecast cell (time, lat, lon) the program's wind spline goes through, interpolated
+as the route physics does (linear in time), so the smooth spline stays close to the physics' wind
+between valid times. Through the valid times alone, a cubic spline in time misses a front's
+linear veer between two steps: on the GFS 2026-03-04 Biscay passage (Class 40) the program then
+promised 2.5% that the physics could not sail, and no refinement was accepted; with 3 points
+per step it gains 0.47% (western approaches: 1.2%), checked by the fine-step sailing. Denser
+splines (6 per step, or 2 per cell in space) gain up to 0.1% more there but make the default
+route's refinement 2-3x slower."""
+
 MANOEUVRE_SOLVES = 5
 """Most extra solves spent dropping the graph route's tack/gybe excursions (see :func:`refine_route`)."""
 
@@ -218,11 +228,15 @@ class _Unsailable(_Rejected):
 # --------------------------------------------------------------------------- interpolants
 
 
-def _refine_axis(axis: np.ndarray, values: np.ndarray, dim: int) -> tuple[np.ndarray, np.ndarray]:
-    """Add linearly interpolated points to an axis with fewer than 4 (the B-spline's minimum)."""
-    if axis.size >= _SPLINE_POINTS:
+def _refine_axis(axis: np.ndarray, values: np.ndarray, dim: int, per_cell: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Linearly interpolated points: ``per_cell`` per grid cell, and at least 4 in all (the B-spline's minimum)."""
+    if axis.size >= _SPLINE_POINTS and per_cell == 1:
         return axis, values
-    new = np.linspace(axis[0], axis[-1], _SPLINE_POINTS)
+    if axis.size >= _SPLINE_POINTS:
+        steps = np.arange(per_cell) / per_cell
+        new = np.concatenate([(axis[:-1, None] + steps[None, :] * np.diff(axis)[:, None]).ravel(), axis[-1:]])
+    else:
+        new = np.linspace(axis[0], axis[-1], max(_SPLINE_POINTS, (axis.size - 1) * per_cell + 1))
     i = np.clip(np.searchsorted(axis, new, side="right") - 1, 0, axis.size - 2)
     w = (new - axis[i]) / (axis[i + 1] - axis[i])
     shape = [1] * values.ndim
@@ -305,9 +319,9 @@ def wind_interpolant(wind: Any, t0_s: float, t1_s: float, box: tuple[float, floa
     uv = np.stack(
         [np.asarray(c, dtype=float)[k0 : k1 + 1, j0 : j1 + 1][:, :, cols] for c in (wind.u, wind.v)], axis=-1
     )
-    t_axis, uv = _refine_axis(t_axis, uv, 0)
-    lat_axis, uv = _refine_axis(lat_axis, uv, 1)
-    lon_axis, uv = _refine_axis(np.asarray(lon_axis, dtype=float), uv, 2)
+    t_axis, uv = _refine_axis(t_axis, uv, 0, WIND_SPLINE_KNOTS[0])
+    lat_axis, uv = _refine_axis(lat_axis, uv, 1, WIND_SPLINE_KNOTS[1])
+    lon_axis, uv = _refine_axis(np.asarray(lon_axis, dtype=float), uv, 2, WIND_SPLINE_KNOTS[2])
     fn = _bspline("sailopt_wind", [t_axis, lat_axis, lon_axis], uv)
     domain = (float(t_axis[-1]), float(lat_axis[0]), float(lat_axis[-1]), float(lon_axis[0]), float(lon_axis[-1]))
     return fn, domain
@@ -529,25 +543,15 @@ def refine_route(
     stats: dict[str, Any] = dict(stats_check)
     refined: Route | None = None
     try:
-        attempt = land_tries = 0
-        while True:
-            attempt += 1
-            stats["attempts"] = attempt
-            try:
-                refined, reason = _refine(route, wind, polar, land, obstacles, settings, stats)
-            except _Unsailable as exc:
-                if len(settings.dense_legs) >= PHYSICS_ATTEMPTS * 3:
-                    raise
-                _LOG.debug("refined leg %d cannot be sailed; the program samples it like the physics", exc.leg)
-                settings = dataclasses.replace(settings, dense_legs=settings.dense_legs | {exc.leg - 1, exc.leg,
-                                                                                           exc.leg + 1})
-                continue
-            land_tries += 1
-            if not reason.startswith(_LAND_REJECTION) or land_tries == LAND_ATTEMPTS:
-                break
-            _LOG.debug("refined route touches land or an obstacle; denser land samples")
-            settings = dataclasses.replace(settings, sample_step_m=settings.sample_step_m / 3.0,
-                                           buffer_scale=2.0 * settings.buffer_scale)
+        refined, reason, settings = _solve(route, wind, polar, land, obstacles, settings, stats)
+        if not reason.startswith("accepted") and settings.piece_s > settings.dense_piece_s:
+            # the coarse program saw a cheaper physics than the legs have (a front within a piece):
+            # solve once more with the physics' own pieces
+            _LOG.debug("refinement with %.0f s pieces: %s; again with %.0f s pieces", settings.piece_s, reason,
+                       settings.dense_piece_s)
+            stats["coarse_reason"] = reason
+            dense = dataclasses.replace(settings, piece_s=settings.dense_piece_s)
+            refined, reason, settings = _solve(route, wind, polar, land, obstacles, dense, stats)
         if drop_excursions and (tack_s > 0 or gybe_s > 0) and refined is not None and reason.startswith("accepted"):
             refined, reason = _drop_manoeuvres(route, refined, reason, wind, polar, land, obstacles, settings,
                                                stats, began)
@@ -590,6 +594,37 @@ class _Settings:
     graph_check_s: float = math.inf
     buffer_scale: float = 1.0
     dense_legs: frozenset[int] = frozenset()
+
+
+def _solve(
+    route: Route, wind: Any, polar: Any, land: LandMask | Literal["globe"] | None, obstacles: Obstacles | None,
+    settings: _Settings, stats: dict[str, Any],
+) -> tuple[Route | None, str, _Settings]:
+    """:func:`_refine` until it is not rejected for land or for a leg the physics cannot sail.
+
+    A refined leg the physics cannot sail is cut, with its neighbours, into the physics' own
+    pieces (up to :data:`PHYSICS_ATTEMPTS` times); a route touching land is solved again with
+    denser land samples (up to :data:`LAND_ATTEMPTS` solves). Returns the last result and the
+    settings that produced it.
+    """
+    land_tries = 0
+    while True:
+        stats["attempts"] = stats.get("attempts", 0) + 1
+        try:
+            refined, reason = _refine(route, wind, polar, land, obstacles, settings, stats)
+        except _Unsailable as exc:
+            if len(settings.dense_legs) >= PHYSICS_ATTEMPTS * 3:
+                raise
+            _LOG.debug("refined leg %d cannot be sailed; the program samples it like the physics", exc.leg)
+            settings = dataclasses.replace(settings, dense_legs=settings.dense_legs | {exc.leg - 1, exc.leg,
+                                                                                       exc.leg + 1})
+            continue
+        land_tries += 1
+        if not reason.startswith(_LAND_REJECTION) or land_tries == LAND_ATTEMPTS:
+            return refined, reason, settings
+        _LOG.debug("refined route touches land or an obstacle; denser land samples")
+        settings = dataclasses.replace(settings, sample_step_m=settings.sample_step_m / 3.0,
+                                       buffer_scale=2.0 * settings.buffer_scale)
 
 
 def _unwrapped(lon: np.ndarray) -> np.ndarray:

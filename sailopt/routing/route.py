@@ -41,15 +41,16 @@ class Route:
     lat, lon : ndarray of float
         Waypoints, degrees (longitudes continuous, the forecast's convention).
     tws_ms : ndarray of float
-        True wind speed on the segment (sampled at its midpoint at its start time), m/s.
+        True wind speed at the segment's first point when the boat leaves it, m/s.
     twd_deg : ndarray of float
         True wind direction "from" there, degrees in [0, 360).
     twa_deg : ndarray of float
         Signed true wind angle, degrees in [-180, 180): positive with the wind on starboard.
     speed_ms : ndarray of float
-        Boat speed from the polar, m/s.
+        Mean boat speed under way on the segment (its length over its sailing time, the
+        manoeuvre before it excluded), m/s.
     course_deg : ndarray of float
-        Great-circle course at the segment's midpoint, degrees (compass) in [0, 360).
+        Initial great-circle course of the segment, degrees (compass) in [0, 360).
     tack : ndarray of int8
         +1 for starboard tack (wind on starboard), -1 for port, 0 at the arrival.
     manoeuvres : ndarray of str

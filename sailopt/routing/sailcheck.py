@@ -234,8 +234,14 @@ class ScalarWind:
         self.lat0, self.dlat, self.n_lat = float(wind.lat[0]), float(wind.lat_step_deg), int(wind.lat.size)
         self.lon0, self.dlon, self.n_lon = float(wind.lon[0]), float(wind.lon_step_deg), int(wind.lon.size)
         self.periodic = bool(wind.is_global)
-        self.u = np.asarray(wind.u, dtype=float).tolist()
-        self.v = np.asarray(wind.v, dtype=float).tolist()
+        self._u, self._v = wind.u, wind.v
+        self._planes: dict[int, tuple[list, list]] = {}
+
+    def _plane(self, k: int) -> tuple[list, list]:
+        """Time step ``k``'s components as nested lists (made on first use: a route meets few steps)."""
+        if k not in self._planes:
+            self._planes[k] = (np.asarray(self._u[k], dtype=float).tolist(), np.asarray(self._v[k], dtype=float).tolist())
+        return self._planes[k]
 
     def at(self, t: float, lat: float, lon: float) -> tuple[float, float] | None:
         """``(u, v)`` in m/s at ``t`` (s since 1970) and ``(lat, lon)`` (degrees); None outside the forecast."""
@@ -268,16 +274,14 @@ class ScalarWind:
             i = min(max(math.floor(fx), 0), self.n_lon - 2)
             wx = min(max(fx - i, 0.0), 1.0)
             i1 = i + 1
-        out = []
-        for comp in (self.u, self.v):
-            value = 0.0
-            for kk, weight in ((k, 1.0 - wt), (k + 1, wt)):
-                if weight == 0.0 or kk >= len(comp):
-                    continue
-                rows = comp[kk]
-                lo, hi = rows[j], rows[j + 1]
-                value += weight * ((1 - wy) * ((1 - wx) * lo[i] + wx * lo[i1]) + wy * ((1 - wx) * hi[i] + wx * hi[i1]))
-            out.append(value)
+        w00, w01, w10, w11 = (1 - wx) * (1 - wy), wx * (1 - wy), (1 - wx) * wy, wx * wy
+        out = [0.0, 0.0]
+        for kk, weight in ((k, 1.0 - wt), (k + 1, wt)):
+            if weight == 0.0:
+                continue
+            for c, comp in enumerate(self._plane(kk)):
+                lo, hi = comp[j], comp[j + 1]
+                out[c] += weight * (w00 * lo[i] + w01 * lo[i1] + w10 * hi[i] + w11 * hi[i1])
         return out[0], out[1]
 
 

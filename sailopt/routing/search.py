@@ -22,7 +22,9 @@ Cost model (shared with :func:`sailopt.routing.evaluate.evaluate_path`)
 Algorithm
 ---------
 Label-setting Dijkstra on the earliest arrival time over the states (node, label): 4 per node,
-so memory is O(n + m). From a settled state (node ``u``, label ``l``) reached at ``t``, an edge
+so memory is O(n + m), goal-directed as A* (states settled by arrival plus the great-circle
+distance to the leg's target at the highest boat speed the forecast allows, a consistent
+bound: the result is Dijkstra's, with fewer states settled). From a settled state (node ``u``, label ``l``) reached at ``t``, an edge
 ``e`` reaches ``(v, l_e)`` at
 ``sail_leg(e, t, l)``, with the label of the edge's last piece. This is exact under the FIFO
 assumption — leaving a state later never arrives earlier — which a steady wind (any spatial
@@ -146,6 +148,7 @@ def fastest_route(
     dst = np.ascontiguousarray(graph.dst, dtype=np.int32)
     xyz = kernels.node_vectors(lat, lon)
     geometry = (xyz, kernels.edge_lengths(xyz, indptr, dst), *kernels.piece_limits(wind))
+    bound = kernels.speed_bound_ms(wind, polar)
     t_prepared = _time.perf_counter()
 
     legs = []
@@ -153,7 +156,7 @@ def fastest_route(
     for leg, target in enumerate(nodes[1:]):
         last = leg == len(nodes) - 2
         dist, pred, counts = kernels.dijkstra_leg(
-            indptr, dst, *geometry, *w_args, *p_args, tack_s, gybe_s, *sources, target, not last
+            indptr, dst, *geometry, *w_args, *p_args, tack_s, gybe_s, *sources, target, not last, bound
         )
         stats = SearchStats(*(int(c) for c in counts[:5]))
         reached = dist[target * _N : (target + 1) * _N]
