@@ -5,18 +5,51 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from typing import Any
 
 import numpy as np
 import pytest
 
 from sailopt.boat import robotic_sailboat_polar
-from sailopt.geo import LocalProjection, distance_m, initial_bearing_rad
+from sailopt.geo import LocalProjection, distance_m, initial_bearing_rad, intermediate_points
 from sailopt.routing.ompl_adapter import grow_roadmap, solve_optimal
-from sailopt.routing.roadmap import segment_time_s
 from sailopt.units import KNOT_MS
 from sailopt.weather import WindField
 
 BOUNDS = (0.0, 1e5, 0.0, 1e5)
+
+
+def segment_time_s(
+    lat1: Any, lon1: Any, lat2: Any, lon2: Any, *, wind: Any, polar: Any, time: Any
+) -> np.ndarray:
+    """Time to sail segments (s) in a wind frozen at ``time``: great-circle length / polar speed at the midpoint.
+
+    The wind is sampled at the great-circle midpoint at ``time``; the true wind angle is the
+    segment's initial bearing minus the direction the wind blows from. Infinite where the polar
+    speed is 0 (the no-go zone, or calm).
+
+    Parameters
+    ----------
+    lat1, lon1, lat2, lon2 : array_like
+        Segment ends, degrees.
+    wind : sailopt.weather.WindField
+    polar : sailopt.boat.Polar
+    time : np.datetime64 or float
+        Reference time of the wind.
+
+    Returns
+    -------
+    numpy.ndarray
+        Seconds, of the broadcast shape.
+    """
+    length = distance_m(lat1, lon1, lat2, lon2)
+    mid_lat, mid_lon = intermediate_points(lat1, lon1, lat2, lon2, 0.5)
+    sample = wind.sample(time, mid_lat, mid_lon)
+    twa = initial_bearing_rad(lat1, lon1, lat2, lon2) - np.radians(sample.twd)
+    speed = polar.speed(sample.tws, twa)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(speed > 0, length / np.where(speed > 0, speed, 1.0), np.where(length > 0, np.inf, 0.0))
+
 
 
 def _valid(x: float, y: float) -> bool:

@@ -35,8 +35,6 @@ from sailopt.geo import (
     EARTH_RADIUS_M,
     LocalProjection,
     distance_m,
-    initial_bearing_rad,
-    intermediate_points,
 )
 from sailopt.routing import kernels
 from sailopt.routing.evaluate import epoch_seconds
@@ -168,38 +166,6 @@ def _label_text(label: str) -> str:
 def default_max_edge_m(resolution_deg: float) -> float:
     """The paper's edge-length bound: the wind grid resolution along a meridian, m (1° = 111.2 km)."""
     return float(resolution_deg) * M_PER_DEG_LAT
-
-
-def segment_time_s(
-    lat1: Any, lon1: Any, lat2: Any, lon2: Any, *, wind: Any, polar: Any, time: Any
-) -> np.ndarray:
-    """Time to sail segments (s): great-circle length / polar speed in the wind at the midpoint.
-
-    The wind is sampled at the great-circle midpoint at ``time``; the true wind angle is the
-    segment's initial bearing minus the direction the wind blows from. Infinite where the polar
-    speed is 0 (the no-go zone, or calm).
-
-    Parameters
-    ----------
-    lat1, lon1, lat2, lon2 : array_like
-        Segment ends, degrees.
-    wind : sailopt.weather.WindField
-    polar : sailopt.boat.Polar
-    time : np.datetime64 or float
-        Reference time of the wind.
-
-    Returns
-    -------
-    numpy.ndarray
-        Seconds, of the broadcast shape.
-    """
-    length = distance_m(lat1, lon1, lat2, lon2)
-    mid_lat, mid_lon = intermediate_points(lat1, lon1, lat2, lon2, 0.5)
-    sample = wind.sample(time, mid_lat, mid_lon)
-    twa = initial_bearing_rad(lat1, lon1, lat2, lon2) - np.radians(sample.twd)
-    speed = polar.speed(sample.tws, twa)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(speed > 0, length / np.where(speed > 0, speed, 1.0), np.where(length > 0, np.inf, 0.0))
 
 
 def _unit_vectors(lat: np.ndarray, lon: np.ndarray) -> np.ndarray:

@@ -80,8 +80,8 @@ class SearchStats:
     settled : int
         States (node, label) settled.
     out_of_time, out_of_area, no_go, calm : int
-        Edge relaxations rejected because the segment starts outside the forecast span, has its
-        midpoint outside the grid, lies in the no-go zone, or has too little wind.
+        Edge relaxations rejected because a piece of the segment would be sailed outside the
+        forecast span or its grid, in the no-go zone, or with too little wind.
     """
 
     settled: int
