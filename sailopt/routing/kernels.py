@@ -382,7 +382,7 @@ def sail_point(t, f, delta, x1, y1, z1, x2, y2, z2, w_lat, w_lon, w_time, w_u, w
 
 @numba.njit(cache=True)
 def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack_s, gybe_s,
-             w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
+             w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, cutoff=np.inf):
     """Sail one great-circle leg from time ``t``: the route physics shared by search, evaluator and exports.
 
     The boat leaves the leg's first point at ``t`` after the manoeuvre from ``label_in`` (-1: none)
@@ -408,6 +408,10 @@ def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack
         Longest piece, m and s.
     tack_s, gybe_s : float
         Manoeuvre times, s.
+    cutoff : float
+        Stop sailing once the boat is later than this (s since 1970): the search needs no
+        arrival it already has an earlier one for. The returned ``t_end`` is then past
+        ``cutoff`` and the rest of the leg is not sailed.
 
     Returns
     -------
@@ -459,7 +463,7 @@ def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack
         sail_s += dl / vm
         prev = lab
         v = vm
-        if dl >= remaining:
+        if dl >= remaining or t > cutoff:
             break
         s += dl
     return t, STATUS_OK, first, prev, kind, inner, sail_s, tws, twd, twa
@@ -666,9 +670,11 @@ def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piec
     x1, y1, z1 = xyz[u, 0], xyz[u, 1], xyz[u, 2]
     for e in range(indptr[u], indptr[u + 1]):
         d = dst[e]
+        b = 4 * d  # no arrival later than the latest one of d's labels can improve any of them
+        cutoff = max(max(dist[b], dist[b + 1]), max(dist[b + 2], dist[b + 3]))
         a, status, _, last, _, _, _, _, _, _ = sail_leg(
             t, label, x1, y1, z1, xyz[d, 0], xyz[d, 1], xyz[d, 2], length[e], piece_m, piece_s, tack_s, gybe_s,
-            w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+            w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, cutoff)
         if status != STATUS_OK:
             counts[status] += 1
             continue

@@ -891,10 +891,12 @@ def _refine(
     lbx = np.zeros(x0.size)
     ubx = np.concatenate([np.ones(2 * free.size), np.full(n_inner + n - 1, t_cap)])
     g = ca.vertcat(*g_parts)
+    # adaptive barrier update: on the GFS Biscay passage (fronts, 10 min pieces) the monotone one ran
+    # into the 600-iteration limit (41 s); adaptive converges in 62 iterations (6 s), same route
     solver = ca.nlpsol("sailopt_refine", "ipopt", {"x": xv, "f": xv[-1], "g": g}, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
         "ipopt.max_iter": cfg.max_iter, "ipopt.max_wall_time": cfg.max_wall_time_s,
-        "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-7, "error_on_fail": False,
+        "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-7, "ipopt.mu_strategy": "adaptive", "error_on_fail": False,
     })
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     solver_stats = solver.stats()
