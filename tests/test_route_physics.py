@@ -61,8 +61,6 @@ def test_wind_rising_during_a_leg_matches_the_closed_form():
     assert route.duration_s == pytest.approx(exact, rel=1e-4)  # second order: 6e-5 with 10 min pieces
     check = sail_check(lat, lon, wind, polar, DEPART)
     assert check.sailable and check.duration_s == pytest.approx(exact, rel=1e-3)
-    # the rule this physics replaces (the wind at the leg's start time all along) is 2x too slow here
-    assert length / (a + b * 0.0) > 1.5 * exact
 
 
 def test_a_leg_the_wind_heads_into_the_no_go_zone_cannot_be_sailed():

@@ -18,10 +18,12 @@ Cost
     ``t_n``: the arrival time.
 Leg model (the route physics of :func:`sailopt.routing.kernels.sail_leg`, with smooth interpolants)
     Leg ``k`` (``P_k -> P_{k+1}``, great-circle length ``L_k``) is cut into ``m_k`` pieces of
-    equal length, as many as its time under way on the starting route needs to keep pieces
-    within :data:`PIECES_PER_FORECAST_STEP` per forecast step. Piece ``j`` covers the fractions ``a_j .. b_j`` of the
-    leg between the times ``tau_j`` and ``tau_{j+1}`` (``tau_0 = t_k + f_k``, after the graph
-    route's manoeuvre ``f_k`` at ``P_k``; the last one is ``t_{k+1}``). At the piece's middle
+    equal length, :data:`PROGRAM_PIECES_PER_STEP` per forecast step of its time under way on the
+    starting route (the physics' own pieces, ``kernels.piece_limits``, on a leg the physics found
+    unsailable, and on every leg when the coarse program's result is not faster). Piece ``j``
+    covers the fractions ``a_j .. b_j`` of the leg between the times ``tau_j`` and ``tau_{j+1}``
+    (``tau_0 = t_k + f_k``, after the graph route's manoeuvre ``f_k`` at ``P_k``; the last one is
+    ``t_{k+1}``). At the piece's middle
     (on the great circle, at its own course there) and at its middle time, the wind ``(u, v)``
     comes from a cubic B-spline of the forecast over (time, lat, lon), cropped to the reachable
     box and time span; the true wind angle on the leg's own side is
@@ -536,11 +538,11 @@ def refine_route(
     began = _time.perf_counter()
     graph_s = route.duration_s
     graph_check = sail_check(route.lat, route.lon, wind, polar, route.time[0], tack_time_s=tack_s, gybe_time_s=gybe_s)
-    stats_check = {"check_graph_s": graph_check.duration_s if graph_check.sailable else math.inf}
+    graph_check_s = graph_check.duration_s if graph_check.sailable else math.inf
     settings = _Settings(tack_s, gybe_s, float(land_margin_m), int(max_iter), piece, radius,
                          float(sample_step_m), float(max_wall_time_s), _program_piece_s(wind), piece_limits(wind, piece)[1],
-                         stats_check["check_graph_s"])
-    stats: dict[str, Any] = dict(stats_check)
+                         graph_check_s)
+    stats: dict[str, Any] = {"check_graph_s": graph_check_s}
     refined: Route | None = None
     try:
         refined, reason, settings = _solve(route, wind, polar, land, obstacles, settings, stats)
@@ -935,7 +937,7 @@ class _Pieces:
     inner_times_h: np.ndarray
 
 
-PIECES_PER_FORECAST_STEP = 2
+PROGRAM_PIECES_PER_STEP = 2
 """Pieces of a leg per forecast time step in the program (at least).
 
 Between two valid times the forecast's wind is linear in time, so a piece spanning at most half
@@ -947,10 +949,10 @@ the cost (2.5 s against 78 s: the program's cost grows with its pieces' wind spl
 
 
 def _program_piece_s(wind: Any) -> float:
-    """Longest piece of the program, s: the forecast's shortest step over :data:`PIECES_PER_FORECAST_STEP`."""
+    """Longest piece of the program, s: the forecast's shortest step over :data:`PROGRAM_PIECES_PER_STEP`."""
     times = to_epoch_seconds(wind.time)
     step = float(np.min(np.diff(times))) if times.size > 1 else math.inf
-    return min(step / PIECES_PER_FORECAST_STEP, 6 * 3600.0)
+    return min(step / PROGRAM_PIECES_PER_STEP, 6 * 3600.0)
 
 
 def _pieces(start: Route, cfg: _Settings) -> _Pieces:
