@@ -46,23 +46,18 @@ PASSAGES = [
      [(47.3, -3.6), (44.0, -9.0)], 0, 60.0),
     ("GFS 384h Biscay 2025-11-29, Class 40", SHARED / "grib" / "gfs-0p25-biscay-384h-2025112906.grb2", CLASS40,
      [(47.5, -3.5), (43.5, -9.5)], 36, 0.0),
-    ("AROME Brittany, First 40 (20000 nodes)", SHARED / "grib" / "arome-0p025-brittany-2026032706.grb2", FIRST40,
+    ("AROME Brittany, First 40", SHARED / "grib" / "arome-0p025-brittany-2026032706.grb2", FIRST40,
      [(48.2, -5.2), (47.4, -3.3)], 0, 60.0),
     ("ECMWF IFS Brittany, Class 40", SHARED / "grib" / "ecmwf-ifs-0p25-brittany-2026022712.grb2", CLASS40,
      [(48.3, -5.6), (47.6, -3.9)], 0, 0.0),
 ]
 
 
-NODES = {"AROME Brittany, First 40 (20000 nodes)": 20000}
-"""Passages routed with more nodes than ``--nodes``: the 2.5 km AROME grid bounds edges to 2.8 km, and the
-default 3000 nodes over its box do not connect it (the ocean-routing issue)."""
-
 
 def run(nodes: int) -> list[dict]:
     """Route every passage whose files exist and sail it in the fine-step check; one row per passage."""
     rows = []
     for name, grib, polar_path, points, offset_h, manoeuvre_s in PASSAGES:
-        n_nodes = NODES.get(name, nodes)
         if not (Path(grib).is_file() and Path(polar_path).is_file()):
             print(f"skip {name}: data not found", file=sys.stderr)
             continue
@@ -71,7 +66,7 @@ def run(nodes: int) -> list[dict]:
         depart = wind.time[0] + np.timedelta64(int(offset_h * 3600), "s")
         began = time.perf_counter()
         try:
-            plan = plan_route(wind, polar, points, depart, nodes=n_nodes, tack_time_s=manoeuvre_s,
+            plan = plan_route(wind, polar, points, depart, nodes=nodes, tack_time_s=manoeuvre_s,
                               gybe_time_s=manoeuvre_s)
         except NoRouteError as exc:
             print(f"{name}: no route at {nodes} nodes: {exc}", file=sys.stderr)

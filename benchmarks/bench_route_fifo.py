@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_route_fidelity import NODES, PASSAGES
+from bench_route_fidelity import PASSAGES
 from report import emit_table
 
 from sailopt.boat import read_polar
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         polar = read_polar(polar_path)
         depart = wind.time[0] + np.timedelta64(int(offset_h * 3600), "s")
         try:
-            plan = plan_route(wind, polar, points, depart, nodes=NODES.get(name, args.nodes),
+            plan = plan_route(wind, polar, points, depart, nodes=args.nodes,
                               tack_time_s=manoeuvre_s, gybe_time_s=manoeuvre_s, refine=False)
         except NoRouteError:
             continue

@@ -49,6 +49,13 @@ PASSAGES = [
      SHARED / "polars" / "opencpn" / "Class_40.pol", (47.0, -5.5), (43.8, -8.5), None),
     ("GFS 2026-03-04 06z western approaches, Class 40", SHARED / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2",
      SHARED / "polars" / "opencpn" / "Class_40.pol", (49.0, -6.0), (46.0, -12.0), "2026-03-05T06:00"),
+    # ocean passages
+    ("GFS 2026-03-04 06z Lisbon->Madeira, Class 40", SHARED / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2",
+     SHARED / "polars" / "opencpn" / "Class_40.pol", (38.6, -9.7), (32.9, -16.5), None),
+    ("GFS 2026-03-04 06z Finisterre->Sao Miguel, Class 40", SHARED / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2",
+     SHARED / "polars" / "opencpn" / "Class_40.pol", (43.3, -9.6), (37.6, -25.0), None),
+    ("GFS 2026-03-04 06z Ushant->Madeira, Class 40", SHARED / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2",
+     SHARED / "polars" / "opencpn" / "Class_40.pol", (48.4, -5.6), (32.9, -16.5), None),
 ]
 
 

@@ -4,10 +4,10 @@ Routes the sample passage (off Lorient to off A Coruña) on the shipped syntheti
 on perturbed copies of it (the "members", written to a temporary folder as netCDF), for every
 departure of a window.
 
-1. Per-route cost, in this process: ``plan_route`` for each run (the roadmap rebuilt every time)
-   against one ``build_roadmap`` and ``fastest_route`` (then ``refine_route``) per run (the
-   roadmap shared, as :func:`sailopt.sweep.run_sweep` does), without and with the continuous
-   refinement; the durations found are checked to be equal.
+1. Per-route cost, in this process: ``plan_route`` for each run (the coarse roadmap rebuilt every
+   time) against one ``coarse_roadmap`` and then ``corridor_stages`` (then ``refine_route``) per
+   run (the coarse roadmap shared, as :func:`sailopt.sweep.run_sweep` does), without and with
+   the continuous refinement; the durations found are checked to be equal.
 2. Speed-up: :func:`sailopt.sweep.run_sweep` on a LocalCluster of 1 and then 2 worker processes
    (one thread each). Each cluster runs the sweep twice: "cold" (workers import the router and
    read the forecasts) and "warm" (forecasts cached on the workers); the sweep wall time excludes
@@ -29,10 +29,9 @@ import numpy as np
 
 from sailopt.boat import robotic_sailboat_polar
 from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_TACK_TIME_S
+from sailopt.routing.passage import DETOURS, coarse_roadmap, corridor_stages
 from sailopt.routing.planner import plan_route
 from sailopt.routing.refine import refine_route
-from sailopt.routing.roadmap import build_roadmap
-from sailopt.routing.search import fastest_route
 from sailopt.sweep import LOOPBACK_HTTP, departure_times, run_sweep
 from sailopt.weather import open_forecast
 from sailopt.weather.windfield import WindField
@@ -65,11 +64,12 @@ def per_route_cost(polar, paths: list[Path], departs: np.ndarray, nodes: int, ru
     plan_route(winds[0], polar, POINTS, departs[0], nodes=nodes)  # warm-up: OMPL, land mask, numba, CasADi
 
     t0 = time.perf_counter()
-    roadmap = build_roadmap(POINTS, wind=winds[0], polar=polar, nodes=nodes, time=departs[0])
+    coarse = coarse_roadmap(winds[0], POINTS, nodes=nodes, detour=DETOURS[0], seed=0, obstacles=None,
+                            land_margin_m=0.0, time=departs[0])
     build_s = time.perf_counter() - t0
-    waypoints = [roadmap.graph.names["start"], roadmap.graph.names["goal"]]
-    print(f"per-route cost over {len(pairs)} runs, {roadmap.stats.n_nodes} nodes / {roadmap.graph.n_edges} edges "
-          f"(roadmap build {build_s * 1e3:.0f} ms):")
+    roadmap = coarse.roadmap
+    print(f"per-route cost over {len(pairs)} runs, coarse {roadmap.stats.n_nodes} nodes / {roadmap.graph.n_edges} "
+          f"edges (coarse roadmap build {build_s * 1e3:.0f} ms):")
     for refine in (False, True):
         t0 = time.perf_counter()
         rebuilt = [plan_route(w, polar, POINTS, d, nodes=nodes, refine=refine).route.duration_s for w, d in pairs]
@@ -77,8 +77,9 @@ def per_route_cost(polar, paths: list[Path], departs: np.ndarray, nodes: int, ru
         t0 = time.perf_counter()
         shared = []
         for w, d in pairs:
-            route = fastest_route(roadmap.graph, w, polar, float(d.astype(np.int64)), waypoints,
-                                  DEFAULT_TACK_TIME_S, DEFAULT_GYBE_TIME_S)
+            route = corridor_stages(coarse, w, polar, POINTS, float(d.astype(np.int64)), seed=0, obstacles=None,
+                                    land_margin_m=0.0, tack_time_s=DEFAULT_TACK_TIME_S,
+                                    gybe_time_s=DEFAULT_GYBE_TIME_S).route
             if refine:
                 route = refine_route(route, w, polar, tack_time_s=DEFAULT_TACK_TIME_S,
                                      gybe_time_s=DEFAULT_GYBE_TIME_S).route

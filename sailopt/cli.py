@@ -7,6 +7,7 @@ Units are parsed and printed here, and only here. Every :class:`~sailopt.errors.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import sys
@@ -132,7 +133,9 @@ def _build_parser() -> argparse.ArgumentParser:
     route.add_argument("--gybe-time", type=float, default=DEFAULT_GYBE_TIME_S, metavar="S", help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
     route.add_argument("--obstacles", type=Path, metavar="FILE.geojson", help="obstacles: Points with radius_m (circles), LineStrings, Polygons")
     route.add_argument("--land-margin", type=float, default=0.0, metavar="M", help="safety margin from land, m (default 0)")
-    route.add_argument("--nodes", type=int, default=DEFAULT_NODES, metavar="N", help=f"roadmap nodes (default {DEFAULT_NODES})")
+    route.add_argument("--nodes", type=int, default=DEFAULT_NODES, metavar="N",
+                       help=f"nodes of the coarse roadmap round the legs; the finer corridor roadmaps follow from it "
+                            f"(default {DEFAULT_NODES})")
     route.add_argument("--seed", type=int, default=0, metavar="N", help="sampler seed (default 0)")
     route.add_argument("--out", type=Path, action="append", default=[], metavar="PATH", help="write the route: .gpx, .geojson or .csv (repeatable)")
     route.add_argument("--plot", type=Path, metavar="PNG", help="draw the route map")
@@ -456,7 +459,7 @@ def _cmd_route(args: argparse.Namespace) -> int:
     polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
     depart = args.depart if args.depart is not None else wind.time[0]
     points = [start, *args.via, goal]
-    progress.say(f"building the roadmap ({args.nodes} nodes)")
+    progress.say(f"building the roadmaps ({args.nodes} coarse nodes, then corridors round the best route)")
     plan = plan_route(
         wind,
         polar,
@@ -497,6 +500,7 @@ def _cmd_route(args: argparse.Namespace) -> int:
         "refined_duration_s": plan.refinement.refined_duration_s if plan.refinement is not None else None,
         "refinement": plan.refinement.reason if plan.refinement is not None else "skipped (--no-refine)",
         "roadmap": {"nodes": stats.n_nodes, "edges": int(plan.roadmap.graph.n_edges), "mean_degree": stats.mean_degree},
+        "stages": [dataclasses.asdict(stage) for stage in plan.stages],
         "timings_s": plan.timings_s,
         "files": written,
     }
@@ -509,9 +513,10 @@ def _cmd_route(args: argparse.Namespace) -> int:
         f"{route.distance_m / 1852:.1f} nm sailed for {route.great_circle_m / 1852:.1f} nm great circle, "
         f"{route.tacks} tacks, {route.gybes} gybes, {route.n_waypoints} waypoints"
     )
+    stages = " -> ".join(f"{st.nodes} nodes ({st.duration_s / 3600:.2f} h)" for st in plan.stages)
     print(
-        f"roadmap {stats.n_nodes} nodes, {plan.roadmap.graph.n_edges} directed edges; "
-        f"{plan.timings_s['roadmap']:.1f} s roadmap, {plan.timings_s['search']:.1f} s search"
+        f"roadmaps {stages}; last {plan.roadmap.graph.n_edges} directed edges; "
+        f"{plan.timings_s['roadmap']:.1f} s roadmaps, {plan.timings_s['search']:.1f} s search"
     )
     if plan.refinement is not None:
         print(f"refinement {plan.refinement.reason}")

@@ -8,20 +8,21 @@ table of runs, the ETA statistics per departure and the best departure.
 
 How the work is split
 ---------------------
-* The roadmap (:func:`~sailopt.routing.roadmap.build_roadmap`) is built **once**, on the
+* The coarse roadmap (:func:`~sailopt.routing.passage.coarse_roadmap`) is built **once**, on the
   client, from the first forecast (``forecast``). It depends on the forecast only through its
-  grid (box and resolution) and a check that the route points are inside the grid at the
-  reference time, which holds for every departure inside the forecast's span; so one roadmap
-  serves every departure and every member on the same grid, and each run gives exactly what
-  :func:`~sailopt.routing.planner.plan_route` gives for the same inputs (same nodes, same
-  seed): the search of that roadmap, then — unless ``refine=False`` — the continuous
-  refinement of :func:`~sailopt.routing.refine.refine_route`, as ``plan_route`` does. The
-  graph, waypoints, polar and obstacles go to every worker once, with
+  grid and a check that the route points are inside the grid at the reference time, which holds
+  for every departure inside the forecast's span; so it serves every departure and every member
+  on the same grid. Each run then does on its worker what
+  :func:`~sailopt.routing.planner.plan_route` does after its coarse roadmap (same nodes, same
+  seed, so the same result): the search, the corridor stages round the route found
+  (:func:`~sailopt.routing.passage.corridor_stages`) and — unless ``refine=False`` — the
+  continuous refinement of :func:`~sailopt.routing.refine.refine_route`. The coarse roadmap
+  (with its land mask), polar and obstacles go to every worker once, with
   ``client.scatter(..., broadcast=True)``. Runs that find no route for a reason of
-  :data:`~sailopt.routing.planner.WIDENING_REASONS` (the roadmap's edges do not lead to a
-  waypoint) are run again on one roadmap of the next, wider box of
-  :data:`~sailopt.routing.planner.BOX_MARGINS_DEG`, built once for them all: the widening
-  ``plan_route`` does run by run.
+  :data:`~sailopt.routing.passage.WIDENING_REASONS` (the roadmap's edges do not lead to a
+  waypoint) are run again on one coarse roadmap of the next, larger detour of
+  :data:`~sailopt.routing.passage.DETOURS`, built once for them all: the widening ``plan_route``
+  does run by run.
 * Forecast data is read **lazily, on the workers**: a task receives file paths, opens the
   member with :func:`~sailopt.weather.open_forecast` and keeps it in a small per-process cache
   (keyed by path, size and modification time), so a worker reads each member once and no wind
@@ -62,8 +63,8 @@ if TYPE_CHECKING:
     from distributed import Client
 
     from sailopt.boat import Polar
-    from sailopt.routing.graph import Graph
     from sailopt.routing.obstacles import Obstacles
+    from sailopt.routing.passage import CoarseRoadmap
     from sailopt.routing.roadmap import RoadmapStats
     from sailopt.weather import WindField
 
@@ -215,8 +216,9 @@ def _utc(value: Any, name: str) -> np.datetime64:
 class _Shared:
     """What every run needs besides its member and departure; scattered to the workers once."""
 
-    graph: Graph
-    waypoints: tuple[int, ...]
+    coarse: CoarseRoadmap
+    points: tuple[tuple[float, float], ...]
+    seed: int
     polar: Polar
     tack_time_s: float
     gybe_time_s: float
@@ -260,16 +262,17 @@ def _check_departure(wind: WindField, start_s: float) -> None:
 
 
 def _route_run(shared: _Shared, paths: tuple[str, ...], start_s: float) -> dict[str, Any]:
-    """One run, on a worker: open (or reuse) the member, check it, search the shared roadmap, refine.
+    """One run, on a worker: open (or reuse) the member, check it, route it from the shared coarse roadmap.
 
-    The search and refinement steps are those of :func:`~sailopt.routing.planner.plan_route`.
+    The steps after the coarse roadmap (its search, the corridor stages, the refinement) are
+    those of :func:`~sailopt.routing.planner.plan_route`.
     Returns a dict with ``duration_s``, ``arrive`` (datetime64[s]), ``distance_m``, ``tacks``,
     ``gybes``, ``graph_duration_s``, or with ``error`` (the message of the
     :class:`SailoptError` that stopped it; with ``widen`` True for the no-route reasons for
-    which ``plan_route`` widens its box, :data:`~sailopt.routing.planner.WIDENING_REASONS`).
+    which ``plan_route`` widens its region, :data:`~sailopt.routing.passage.WIDENING_REASONS`).
     """
-    from sailopt.routing.planner import WIDENING_REASONS, refine_graph_route
-    from sailopt.routing.search import fastest_route
+    from sailopt.routing.passage import WIDENING_REASONS, corridor_stages
+    from sailopt.routing.planner import refine_graph_route
 
     try:
         wind = _open_cached(paths, _stamp(paths))
@@ -284,8 +287,9 @@ def _route_run(shared: _Shared, paths: tuple[str, ...], start_s: float) -> dict[
                 f"lon {shared.grid_lon[0]:g}..{shared.grid_lon[-1]:g})"
             )
         _check_departure(wind, start_s)
-        graph_route = fastest_route(shared.graph, wind, shared.polar, start_s, list(shared.waypoints),
-                                    shared.tack_time_s, shared.gybe_time_s)
+        graph_route = corridor_stages(shared.coarse, wind, shared.polar, shared.points, start_s, seed=shared.seed,
+                                      obstacles=shared.obstacles, land_margin_m=shared.land_margin_m,
+                                      tack_time_s=shared.tack_time_s, gybe_time_s=shared.gybe_time_s).route
         route = graph_route if not shared.refine else refine_graph_route(
             graph_route, wind, shared.polar, shared.obstacles, shared.land_margin_m,
             shared.tack_time_s, shared.gybe_time_s,
@@ -656,8 +660,7 @@ def run_sweep(
     sailopt.routing.roadmap.InvalidPointError, NoRouteError
         From the roadmap build: a route point on land or outside the grid, a point without edges.
     """
-    from sailopt.routing.planner import BOX_MARGINS_DEG
-    from sailopt.routing.roadmap import build_roadmap, point_labels
+    from sailopt.routing.passage import DETOURS, coarse_roadmap
     from sailopt.weather import open_forecast
 
     t_begin = _time.perf_counter()
@@ -683,20 +686,19 @@ def run_sweep(
     for moment in (departs[0], departs[-1]):
         _check_departure(wind, float(moment.astype(np.int64)))
 
-    def shared_roadmap(wind: WindField, margin_deg: float) -> tuple[_Shared, RoadmapStats, float]:
+    def shared_roadmap(wind: WindField, detour: float) -> tuple[_Shared, RoadmapStats, float]:
         t0 = _time.perf_counter()
-        roadmap = build_roadmap(points, wind=wind, polar=polar, nodes=nodes, seed=seed, obstacles=obstacles,
-                                land_margin_m=land_margin_m, margin_deg=margin_deg, time=departs[0])
-        names = roadmap.graph.names
+        coarse = coarse_roadmap(wind, points, nodes=nodes, detour=detour, seed=seed, obstacles=obstacles,
+                                land_margin_m=land_margin_m, time=departs[0])
         shared = _Shared(
-            graph=roadmap.graph, waypoints=tuple(names[label] for label in point_labels(len(points))),
+            coarse=coarse, points=tuple((float(a), float(b)) for a, b in points), seed=int(seed),
             polar=polar, tack_time_s=float(tack_time_s), gybe_time_s=float(gybe_time_s),
             refine=bool(refine), obstacles=obstacles, land_margin_m=float(land_margin_m),
             grid_lat=np.asarray(wind.lat), grid_lon=np.asarray(wind.lon),
         )
-        return shared, roadmap.stats, _time.perf_counter() - t0
+        return shared, coarse.roadmap.stats, _time.perf_counter() - t0
 
-    shared, roadmap_stats, roadmap_s = shared_roadmap(wind, BOX_MARGINS_DEG[0])  # before any cluster starts
+    shared, roadmap_stats, roadmap_s = shared_roadmap(wind, DETOURS[0])  # before any cluster starts
     first_roadmap_s = roadmap_s
     del wind  # the workers read the members; a wider roadmap reopens the forecast
     jobs = [(m, d) for m in range(len(member_paths)) for d in range(departs.size)]
@@ -707,7 +709,7 @@ def run_sweep(
         _LOG.info("sweep: %d departures x %d members on %d workers (%s)", departs.size, len(member_paths),
                   n_workers, dask_client.scheduler.address)
         todo, total, done = jobs, len(jobs), 0
-        for margin_deg, wider in itertools.pairwise([*BOX_MARGINS_DEG, None]):
+        for detour, wider in itertools.pairwise([*DETOURS, None]):
             for job, out in _dispatch(dask_client, shared, [(member_paths[m], departs[d]) for m, d in todo],
                                       todo, retries):
                 results[job] = out
@@ -717,8 +719,8 @@ def run_sweep(
             todo = [job for job in todo if results[job].get("widen")]
             if not todo or wider is None:
                 break
-            _LOG.warning("%d run(s) found no route within %.0f deg of the points; widening the roadmap's box "
-                         "to %.0f deg for them", len(todo), margin_deg, wider)
+            _LOG.warning("%d run(s) found no route with paths up to %.1f x each leg; widening the roadmap's "
+                         "region to %.1f x for them", len(todo), 1 + detour, 1 + wider)
             total += len(todo)
             shared, _, seconds = shared_roadmap(open_forecast(list(base_paths)), wider)
             roadmap_s += seconds

@@ -49,6 +49,14 @@ def class40(shared_data: Path):
     return read_polar(path)
 
 
+@pytest.fixture(scope="module", params=["robotic", "class40"])
+def both_polars(request):
+    """The shipped robotic-sailboat polar, then the shared Class 40 one (skipped when absent)."""
+    from sailopt.boat import robotic_sailboat_polar
+
+    return robotic_sailboat_polar() if request.param == "robotic" else request.getfixturevalue("class40")
+
+
 @pytest.fixture(scope="session")
 def sails_as_claimed():
     """``check(route, wind, polar)``: asserts the fine-step check sails the route in its claimed time (0.5%)."""

@@ -1,22 +1,26 @@
-"""Roadmap on a real Biscay passage: determinism, edge bounds, sea edges, obstacles, bias, errors."""
+"""Roadmap on a real Biscay passage: determinism, edge bounds, sea edges, obstacles, bias, kept path, errors."""
 
 from __future__ import annotations
-
-import logging
 
 import numpy as np
 import pytest
 
-from sailopt.boat import robotic_sailboat_polar
 from sailopt.errors import NoRouteError
-from sailopt.geo import LocalProjection, distance_m, intermediate_points
+from sailopt.geo import distance_m, intermediate_points
 from sailopt.routing.land import LandMask, globe_is_land
 from sailopt.routing.obstacles import CircleObstacle, Obstacles
-from sailopt.routing.roadmap import InvalidPointError, build_roadmap, default_max_edge_m
+from sailopt.routing.region import corridor_region, passage_region
+from sailopt.routing.roadmap import InvalidPointError, build_roadmap
 from sailopt.weather import WindField
 
 START, VIA, GOAL = (47.0, -5.5), (46.0, -6.5), (45.2, -3.0)
 OBSTACLE = CircleObstacle(46.2, -4.6, 8000.0)
+SPACING_M, RADIUS_M = 6000.0, 27_800.0
+
+
+def region_of(points, detour=1.0):
+    pts = np.asarray(points, dtype=float)
+    return passage_region(pts[:, 0], pts[:, 1], detour, 20_000.0)
 
 
 @pytest.fixture(scope="module")
@@ -25,36 +29,35 @@ def wind() -> WindField:
 
 
 @pytest.fixture(scope="module")
-def polar():
-    return robotic_sailboat_polar()
-
-
-@pytest.fixture(scope="module")
-def roadmap(wind, polar):
+def roadmap(wind):
     calls = []
-    result = build_roadmap([START, VIA, GOAL], wind=wind, polar=polar, nodes=1500, seed=3,
-                           obstacles=Obstacles(circles=(OBSTACLE,)), margin_deg=0.5,
+    result = build_roadmap([START, VIA, GOAL], wind=wind, region=region_of([START, VIA, GOAL]), spacing_m=SPACING_M,
+                           radius_m=RADIUS_M, seed=3, obstacles=Obstacles(circles=(OBSTACLE,)),
                            progress=lambda stage, done, total: calls.append((stage, done, total)))
     return result, calls
 
 
-def test_deterministic_for_a_seed(roadmap, wind, polar) -> None:
+def test_deterministic_for_a_seed(roadmap, wind) -> None:
     first, _ = roadmap
-    again = build_roadmap([START, VIA, GOAL], wind=wind, polar=polar, nodes=1500, seed=3,
-                          obstacles=Obstacles(circles=(OBSTACLE,)), margin_deg=0.5)
+    again = build_roadmap([START, VIA, GOAL], wind=wind, region=region_of([START, VIA, GOAL]), spacing_m=SPACING_M,
+                          radius_m=RADIUS_M, seed=3, obstacles=Obstacles(circles=(OBSTACLE,)))
     g1, g2 = first.graph, again.graph
     assert np.array_equal(g1.lat, g2.lat) and np.array_equal(g1.lon, g2.lon)
     assert np.array_equal(g1.indptr, g2.indptr) and np.array_equal(g1.dst, g2.dst)
-    other = build_roadmap([START, VIA, GOAL], wind=wind, polar=polar, nodes=300, seed=4, margin_deg=0.5)
+    other = build_roadmap([START, VIA, GOAL], wind=wind, region=region_of([START, VIA, GOAL]), spacing_m=SPACING_M,
+                          radius_m=RADIUS_M, seed=4)
     assert not np.array_equal(other.graph.lat[:300], g1.lat[:300])
 
 
 def test_sizes_names_and_stats(roadmap, wind) -> None:
     result, calls = roadmap
     graph, stats = result.graph, result.stats
-    assert graph.n_nodes == 1503 == stats.n_nodes
+    assert graph.n_nodes == stats.n_sampled + 3 == stats.n_nodes
+    # a Poisson sample: about area / spacing**2 uniform nodes at sea plus 30% near the coasts
+    area = region_of([START, VIA, GOAL]).area_m2(np.random.default_rng(0))
+    assert 0.5 * area / SPACING_M**2 < stats.n_sampled < 1.3 * 1.3 * area / SPACING_M**2
     assert graph.n_edges == 2 * stats.n_edges
-    assert stats.max_edge_m == pytest.approx(default_max_edge_m(0.25)) == pytest.approx(27_800.0)
+    assert (stats.spacing_m, stats.radius_m, stats.region) == (SPACING_M, RADIUS_M, "ellipse")
     assert stats.n_rejected_land > 0 and stats.n_rejected_obstacles > 0
     assert stats.mean_degree == pytest.approx(2 * stats.n_edges / stats.n_nodes)
     assert set(stats.timings_s) >= {"land", "sample", "pairs", "check", "graph", "total"}
@@ -72,7 +75,7 @@ def test_sizes_names_and_stats(roadmap, wind) -> None:
 def test_edges_short_symmetric_and_at_sea(roadmap) -> None:
     graph = roadmap[0].graph
     src, dst = graph.src(), graph.dst
-    assert graph.length_m.max() <= roadmap[0].stats.max_edge_m
+    assert graph.length_m.max() <= roadmap[0].stats.radius_m
     forward = set(zip(src.tolist(), dst.tolist()))
     assert all((d, s) in forward for s, d in list(forward)[:5000])
     rng = np.random.default_rng(0)
@@ -87,13 +90,14 @@ def test_edges_short_symmetric_and_at_sea(roadmap) -> None:
 
 def test_edges_and_nodes_clear_of_obstacles(roadmap) -> None:
     graph = roadmap[0].graph
-    proj = LocalProjection(OBSTACLE.lat, OBSTACLE.lon)
-    x, y = proj.forward(graph.lat, graph.lon)
-    assert np.all(np.hypot(x, y) >= OBSTACLE.radius_m)
+    assert np.all(distance_m(graph.lat, graph.lon, OBSTACLE.lat, OBSTACLE.lon) >= OBSTACLE.radius_m)
     s, d = graph.src(), graph.dst
-    t = np.clip(-(x[s] * (x[d] - x[s]) + y[s] * (y[d] - y[s])) / np.maximum((x[d] - x[s]) ** 2 + (y[d] - y[s]) ** 2, 1e-9), 0, 1)
-    closest = np.hypot(x[s] + t * (x[d] - x[s]), y[s] + t * (y[d] - y[s]))
-    assert closest.min() >= OBSTACLE.radius_m
+    near = np.flatnonzero(np.minimum(distance_m(graph.lat[s], graph.lon[s], OBSTACLE.lat, OBSTACLE.lon),
+                                     distance_m(graph.lat[d], graph.lon[d], OBSTACLE.lat, OBSTACLE.lon)) < 40_000.0)
+    # independent re-check along the great circle the boat sails, every <= 30 m
+    lat, lon = intermediate_points(graph.lat[s[near], None], graph.lon[s[near], None],
+                                   graph.lat[d[near], None], graph.lon[d[near], None], np.linspace(0, 1, 1000)[None])
+    assert distance_m(lat, lon, OBSTACLE.lat, OBSTACLE.lon).min() >= OBSTACLE.radius_m
 
 
 def test_more_nodes_near_the_coast(roadmap) -> None:
@@ -113,19 +117,40 @@ def test_more_nodes_near_the_coast(roadmap) -> None:
     assert density_near > 1.5 * density_far
 
 
-def test_sparse_roadmap_warns(wind, polar, caplog) -> None:
-    with caplog.at_level(logging.WARNING, logger="sailopt.routing.roadmap"):
-        result = build_roadmap([(46.0, -6.0), (46.0, -5.9)], wind=wind, polar=polar, nodes=20, land=None,
-                               margin_deg=2.0)
-    assert "mean degree" in caplog.text
-    assert result.stats.mean_degree < 6
+def test_nodes_inside_the_region(roadmap) -> None:
+    graph, stats = roadmap[0].graph, roadmap[0].stats
+    assert region_of([START, VIA, GOAL]).contains(graph.lat[: stats.n_sampled], graph.lon[: stats.n_sampled]).all()
 
 
-def test_open_water_without_land(wind, polar) -> None:
-    result = build_roadmap([(46.0, -6.0), (46.3, -5.5)], wind=wind, polar=polar, nodes=200, land=None,
-                           margin_deg=0.3, ompl_objective="time")
-    assert result.stats.n_rejected_land == 0
-    assert result.graph.n_nodes == 202
+def test_long_edges_are_checked_along_their_great_circle(wind) -> None:
+    # 150 km links across the Bay of Biscay: the great circle of an edge leaves the straight
+    # lat/lon line by kilometres, and the check must follow what the boat sails
+    points = [(47.6, -3.3), (43.7, -1.8)]
+    result = build_roadmap(points, wind=wind, region=region_of(points, 0.6), spacing_m=25_000.0,
+                           radius_m=150_000.0, seed=1)
+    graph = result.graph
+    s, d = graph.src(), graph.dst
+    long = np.flatnonzero(graph.length_m > 60_000.0)
+    assert long.size > 100
+    frac = np.linspace(0.0, 1.0, 3000)[None, :]
+    lat, lon = intermediate_points(graph.lat[s[long], None], graph.lon[s[long], None],
+                                   graph.lat[d[long], None], graph.lon[d[long], None], frac)
+    assert not globe_is_land(lat, lon).any()
+
+
+def test_kept_path_joins_the_graph(wind) -> None:
+    points = [(46.0, -6.0), (46.3, -5.0)]
+    path_lat = np.array([46.0, 46.4, 46.3])
+    path_lon = np.array([-6.0, -5.6, -5.0])
+    region = corridor_region(path_lat, path_lon, 5000.0)
+    result = build_roadmap(points, wind=wind, region=region, spacing_m=2000.0, radius_m=4000.0, land=None,
+                           keep=(path_lat, path_lon))
+    graph = result.graph
+    start, goal = graph.names["start"], graph.names["goal"]
+    middle = int(np.flatnonzero((graph.lat == 46.4) & np.isclose(graph.lon, 360.0 - 5.6))[0])
+    out = {int(v) for v in graph.dst[graph.indptr[middle]:graph.indptr[middle + 1]]}
+    assert {start, goal} <= out  # the kept edges (30 km, beyond the 4 km radius) are there
+    assert graph.n_nodes == result.stats.n_sampled + 1 + 2  # the path's ends are the route points
 
 
 @pytest.mark.parametrize(
@@ -137,19 +162,21 @@ def test_open_water_without_land(wind, polar) -> None:
         ([(47.0, -5.5), (40.0, -5.0)], "goal .* outside the forecast"),
     ],
 )
-def test_bad_points_are_named(wind, polar, points, message) -> None:
+def test_bad_points_are_named(wind, points, message) -> None:
     with pytest.raises(InvalidPointError, match=message):
-        build_roadmap(points, wind=wind, polar=polar, nodes=50, obstacles=Obstacles(circles=(OBSTACLE,)))
+        build_roadmap(points, wind=wind, region=region_of(points), spacing_m=20_000.0, radius_m=RADIUS_M,
+                      obstacles=Obstacles(circles=(OBSTACLE,)))
 
 
-def test_point_without_edges(wind, polar) -> None:
+def test_point_without_edges(wind) -> None:
     with pytest.raises(NoRouteError, match="(start|goal) has no sea edge"):
-        build_roadmap([(46.0, -6.0), (46.0, -5.9)], wind=wind, polar=polar, nodes=20, land=None,
-                      margin_deg=2.0, max_edge_m=20.0)
+        build_roadmap([(46.0, -6.0), (46.0, -5.9)], wind=wind, region=region_of([(46.0, -6.0), (46.0, -5.9)]),
+                      spacing_m=5000.0, radius_m=20.0, land=None)
 
 
-def test_land_margin_keeps_edges_off_the_coast(wind, polar) -> None:
-    result = build_roadmap([(47.0, -5.5), (46.6, -4.5)], wind=wind, polar=polar, nodes=500, margin_deg=0.3,
+def test_land_margin_keeps_edges_off_the_coast(wind) -> None:
+    points = [(47.0, -5.5), (46.6, -4.5)]
+    result = build_roadmap(points, wind=wind, region=region_of(points), spacing_m=4000.0, radius_m=RADIUS_M,
                            land_margin_m=2000.0)
     graph = result.graph
     s, d = graph.src(), graph.dst
@@ -158,4 +185,4 @@ def test_land_margin_keeps_edges_off_the_coast(wind, polar) -> None:
                                    graph.lat[d[pick], None], graph.lon[d[pick], None], np.linspace(0, 1, 200)[None])
     plain = LandMask.from_globe(*result.stats.bounds)
     assert plain.distance_to_land_m(lat, lon).min() >= 2000.0 - 1300.0  # margin minus one cell diagonal
-    assert distance_m(graph.lat[s], graph.lon[s], graph.lat[d], graph.lon[d]).max() <= result.stats.max_edge_m
+    assert distance_m(graph.lat[s], graph.lon[s], graph.lat[d], graph.lon[d]).max() <= result.stats.radius_m

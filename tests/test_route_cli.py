@@ -8,6 +8,7 @@ problem (no traceback), and leave no output file behind, not even a partial or t
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import re
 import subprocess
@@ -22,7 +23,7 @@ from sailopt.cli import main
 
 ISO_UTC = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?Z$")
 GPX = "{http://www.topografix.com/GPX/1/1}"
-NODES = "1000"  # sparser roadmaps have no sailable sequence on the sample: every leg must stay sailable while sailed
+NODES = "1000"  # a third of the default: quicker, still routes the sample
 SAMPLE_START = (47.3, -3.6)
 
 
@@ -64,7 +65,13 @@ def test_json_report_contract(sample_run):
         assert ISO_UTC.match(wp["time"])
     assert (waypoints[0]["lat"], waypoints[0]["lon"]) == pytest.approx(SAMPLE_START)
     assert waypoints[0]["time"] == report["depart"] and waypoints[-1]["time"] == report["arrive"]
-    assert report["roadmap"]["nodes"] == int(NODES) + 2 and report["roadmap"]["edges"] > 0
+    stages = report["stages"]
+    assert stages[0]["region"] == "ellipse" and all(st["region"] == "capsule" for st in stages[1:])
+    # the coarse stage: a Poisson sample of about NODES nodes (plus a share near the coasts)
+    assert 0.5 * int(NODES) < stages[0]["nodes"] < 2.0 * int(NODES)
+    assert report["roadmap"]["nodes"] == stages[-1]["nodes"] and report["roadmap"]["edges"] > 0
+    assert all(b["duration_s"] <= a["duration_s"] + 1e-6 for a, b in itertools.pairwise(stages))
+    assert report["graph_duration_s"] == pytest.approx(stages[-1]["duration_s"])
     assert set(report["timings_s"]) >= {"roadmap", "search", "total"}
     assert report["timings_s"]["total"] >= report["timings_s"]["search"] >= 0
 

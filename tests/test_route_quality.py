@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import shapely
 
-from sailopt.boat import read_polar, robotic_sailboat_polar
+from sailopt.boat import robotic_sailboat_polar
 from sailopt.geo import distance_m
 from sailopt.routing.obstacles import CircleObstacle, LineObstacle, Obstacles
 from sailopt.routing.planner import plan_route
@@ -46,14 +46,9 @@ def wind() -> WindField:
                              time_range=(np.datetime64("2026-01-01"), np.datetime64("2026-03-01")))
 
 
-@pytest.fixture(scope="module", params=["robotic", "class40"])
-def polar(request):
-    if request.param == "robotic":
-        return robotic_sailboat_polar()
-    path = request.getfixturevalue("shared_data") / "polars" / "opencpn" / "Class_40.pol"
-    if not path.is_file():
-        pytest.skip(f"{path} not found")
-    return read_polar(path)
+@pytest.fixture(scope="module")
+def polar(both_polars):
+    return both_polars
 
 
 def _route(wind, polar, points, *, tack=0.0, gybe=0.0, nodes=NODES, seed=0, obstacles=None):

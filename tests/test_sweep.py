@@ -20,8 +20,8 @@ import xarray as xr
 from sailopt.boat import robotic_sailboat_polar
 from sailopt.errors import NoRouteError, OutOfDomainError, SailoptError
 from sailopt.routing.obstacles import LineObstacle, Obstacles
-from sailopt.routing.planner import BOX_MARGINS_DEG, plan_route
-from sailopt.routing.roadmap import build_roadmap
+from sailopt.routing.passage import DETOURS, coarse_roadmap
+from sailopt.routing.planner import plan_route
 from sailopt.routing.search import fastest_route
 from sailopt.sweep import (
     LOOPBACK_HTTP,
@@ -210,9 +210,10 @@ def test_bad_member_is_logged(client, members, polar, caplog) -> None:
     assert result.best is not None and result.best.members == 1  # a member failing everywhere disqualifies nothing
 
 
-def test_a_run_enclosed_in_the_first_box_is_widened_as_plan_route_does(client, polar, tmp_path) -> None:
-    # A wall across the 1° box round the points, open to the north of it in the forecast's grid:
-    # on the shared roadmap the goal is enclosed, plan_route widens its box; so must the sweep.
+def test_a_run_enclosed_in_the_first_region_is_widened_as_plan_route_does(client, polar, tmp_path) -> None:
+    # A wall across the first region round the points, open to the north of it in the forecast's
+    # grid: on the shared coarse roadmap the goal is enclosed, plan_route widens its region; so
+    # must the sweep.
     base = open_forecast(SAMPLE)
     lat, lon = (base.lat >= 44.0) & (base.lat <= 48.0), (base.lon >= 351.0) & (base.lon <= 356.0)
     crop = WindField.from_arrays(base.lat[lat], base.lon[lon], base.time, base.u[:, lat][:, :, lon],
@@ -223,7 +224,8 @@ def test_a_run_enclosed_in_the_first_box_is_widened_as_plan_route_does(client, p
     window = {"depart_from": "2026-01-15T00:00Z", "depart_to": "2026-01-15T12:00Z", "every": "12h"}
     result = run_sweep(forecast, polar, POINTS, nodes=1000, obstacles=wall, client=client, **window)
     wind = open_forecast(forecast)
-    first_box = build_roadmap(POINTS, wind=wind, polar=polar, nodes=1000, obstacles=wall, margin_deg=BOX_MARGINS_DEG[0])
+    first_box = coarse_roadmap(wind, POINTS, nodes=1000, detour=DETOURS[0], seed=0, obstacles=wall, land_margin_m=0.0,
+                               time=np.datetime64(window["depart_from"][:-1])).roadmap
     assert dataclasses.replace(result.roadmap, timings_s={}) == dataclasses.replace(first_box.stats, timings_s={})
     for depart, row in zip(("2026-01-15T00:00", "2026-01-15T12:00"), result.runs.itertuples(), strict=True):
         with pytest.raises(NoRouteError, match="target enclosed"):

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import os
+import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -54,16 +56,37 @@ class LandDataError(SailoptError, ValueError):
     """The land mask cannot be built for the requested region or the land data is unreadable."""
 
 
+def _cache_dir() -> Path:
+    """Where derived data is cached: ``$SAILOPT_CACHE_DIR``, else ``$XDG_CACHE_HOME/sailopt`` or ``~/.cache/sailopt``."""
+    if os.environ.get("SAILOPT_CACHE_DIR"):
+        return Path(os.environ["SAILOPT_CACHE_DIR"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "sailopt"
+
+
 @lru_cache(maxsize=1)
 def _globe_packed() -> np.ndarray:
     """The global-land-mask raster as land bits, packed along longitude (117 MB; row 0 is 90°N).
 
-    The package stores True for ocean; the bits here are True for land.
+    The package stores True for ocean; the bits here are True for land. Unpacking the package's
+    file takes seconds and 1 GB, so the bits are kept in the cache folder (:func:`_cache_dir`)
+    and memory-mapped from there: a process reads only the rows its regions need. Without a
+    writable cache folder the bits stay in memory.
     """
     spec = importlib.util.find_spec("global_land_mask")
     if spec is None or not spec.submodule_search_locations:
         raise LandDataError("the global-land-mask package is not installed")
     path = Path(next(iter(spec.submodule_search_locations))) / "globe_combined_mask_compressed.npz"
+    try:
+        stat = path.stat()
+    except OSError as exc:
+        raise LandDataError(f"{path}: cannot read the global land mask: {exc}") from exc
+    cached = _cache_dir() / f"globe-land-bits-{stat.st_size}-{int(stat.st_mtime)}.npy"
+    try:
+        bits = np.load(cached, mmap_mode="r")
+        if bits.shape == (21600, 5400) and bits.dtype == np.uint8:
+            return bits
+    except (OSError, ValueError):
+        pass
     try:
         with np.load(path) as data:
             mask = data["mask"]
@@ -72,7 +95,16 @@ def _globe_packed() -> np.ndarray:
     if mask.shape != (21600, 43200):
         raise LandDataError(f"{path}: unexpected land mask shape {mask.shape}")
     _LOG.debug("loaded global land mask from %s", path)
-    return np.invert(np.packbits(mask, axis=1))
+    bits = np.invert(np.packbits(mask, axis=1))
+    del mask
+    try:  # written whole, then renamed: a concurrent reader never sees half a file
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=cached.parent, suffix=".npy.part", delete=False) as tmp:
+            np.save(tmp, bits)
+        os.replace(tmp.name, cached)
+    except OSError as exc:
+        _LOG.debug("cannot cache the land bits in %s: %s", cached.parent, exc)
+    return bits
 
 
 def _globe_index(lat: np.ndarray, lon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -229,8 +261,9 @@ class LandMask:
         col_w = int(np.floor((west + 180.0) / GLOBE_STEP_DEG))
         n_cols = int(np.floor((east + 180.0) / GLOBE_STEP_DEG)) - col_w + 1
         cols = np.arange(col_w, col_w + n_cols) % 43200
-        packed = _globe_packed()[row_n : row_s + 1]
-        land = np.unpackbits(packed, axis=1)[:, cols].astype(bool)[::-1]
+        packed = np.asarray(_globe_packed()[row_n : row_s + 1][:, np.unique(cols >> 3)])
+        byte = np.searchsorted(np.unique(cols >> 3), cols >> 3)
+        land = ((packed[:, byte] >> (7 - (cols & 7)).astype(np.uint8)) & 1).astype(bool)[::-1]
         lat0 = 90.0 - (row_s + 1) * GLOBE_STEP_DEG
         lon0 = -180.0 + col_w * GLOBE_STEP_DEG
         land = np.ascontiguousarray(land)

@@ -1,8 +1,7 @@
-"""Global path planning in one call: roadmap (OMPL PRM + dense edges) then the adjusted Dijkstra."""
+"""Global path planning in one call: the passage's roadmaps and their adjusted Dijkstra, then the refinement."""
 
 from __future__ import annotations
 
-import logging
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -10,25 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from sailopt.errors import NoRouteError, OutOfDomainError
+from sailopt.errors import OutOfDomainError
 from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_NODES, DEFAULT_TACK_TIME_S
 from sailopt.routing.evaluate import epoch_seconds
 from sailopt.routing.obstacles import Obstacles
+from sailopt.routing.passage import StageStats, route_passage
 from sailopt.routing.refine import RefineResult, refine_route
-from sailopt.routing.roadmap import Roadmap, build_roadmap, point_labels
+from sailopt.routing.roadmap import Roadmap
 from sailopt.routing.route import Route
-from sailopt.routing.search import fastest_route
 from sailopt.timeutil import format_utc
-
-_LOG = logging.getLogger(__name__)
-
-BOX_MARGINS_DEG = (1.0, 4.0)
-"""Margins (degrees) around the route points' box tried in turn when the goal is enclosed within
-the smaller one (a passage that must detour, e.g. round an island chain); clipped to the forecast."""
-
-WIDENING_REASONS = frozenset({"target enclosed", "no sailable sequence"})
-""":class:`~sailopt.errors.NoRouteError` reasons for which a wider box is tried: the roadmap's
-edges do not lead to the waypoint (or none of those that do can be sailed)."""
 
 
 @dataclass(frozen=True)
@@ -41,19 +30,22 @@ class RoutePlan:
         The least-time route: the refined one when refinement succeeded and was faster, else
         the graph route.
     roadmap : Roadmap
-        Graph and build statistics.
+        The last stage's graph and build statistics.
     graph_route : Route
-        The route found on the roadmap by the adjusted Dijkstra.
+        The route found on the last roadmap by the adjusted Dijkstra.
+    stages : tuple of StageStats
+        The roadmap stages, coarse first (:mod:`sailopt.routing.passage`).
     refinement : RefineResult or None
         The continuous refinement's outcome (None when it was not asked for).
     timings_s : dict of str to float
-        Wall time of ``"roadmap"``, ``"search"`` (search + evaluation), ``"refine"`` and
-        ``"total"``, s.
+        Wall time of ``"roadmap"`` (every stage's build), ``"search"`` (every stage's search and
+        evaluation), ``"refine"`` and ``"total"``, s.
     """
 
     route: Route
     roadmap: Roadmap
     graph_route: Route
+    stages: tuple[StageStats, ...]
     refinement: RefineResult | None
     timings_s: dict[str, float]
 
@@ -86,7 +78,8 @@ def plan_route(
     depart : numpy.datetime64, str or float
         Departure time, UTC (ISO 8601 text or seconds since 1970).
     nodes : int
-        Roadmap nodes sampled by OMPL.
+        Nodes of the coarse roadmap round the legs; the corridor stages' node counts follow from
+        it and the passage (:mod:`sailopt.routing.passage`). More nodes: finer stages, more work.
     seed : int
         Sampler seed; equal inputs and seeds give equal routes.
     obstacles : Obstacles, optional
@@ -113,8 +106,8 @@ def plan_route(
     sailopt.routing.roadmap.InvalidPointError
         A route point is on land, inside an obstacle or outside the forecast area.
     NoRouteError
-        No route exists (goal enclosed even in the widest box of :data:`BOX_MARGINS_DEG`, too
-        little wind, forecast too short).
+        No route exists (goal cut off even with the largest detour of
+        :data:`~sailopt.routing.passage.DETOURS`, too little wind, forecast too short).
     """
     start_s = epoch_seconds(depart)
     first, last = (float(t) for t in wind.time[[0, -1]].astype("datetime64[ns]").astype(np.int64) / 1e9)
@@ -124,31 +117,10 @@ def plan_route(
             f"({format_utc(wind.time[0])} .. {format_utc(wind.time[-1])})"
         )
     t0 = _time.perf_counter()
-    for attempt, margin_deg in enumerate(BOX_MARGINS_DEG):
-        roadmap = build_roadmap(
-            points,
-            wind=wind,
-            polar=polar,
-            nodes=nodes,
-            seed=seed,
-            obstacles=obstacles,
-            land_margin_m=land_margin_m,
-            margin_deg=margin_deg,
-            time=np.datetime64(int(start_s), "s"),
-            progress=progress,
-        )
-        t1 = _time.perf_counter()
-        names = roadmap.graph.names
-        waypoints = [names[label] for label in point_labels(len(points))]
-        if progress is not None:
-            progress("search", 0, 1)
-        try:
-            graph_route = fastest_route(roadmap.graph, wind, polar, start_s, waypoints, tack_time_s, gybe_time_s)
-            break
-        except NoRouteError as error:
-            if error.reason not in WIDENING_REASONS or attempt == len(BOX_MARGINS_DEG) - 1:
-                raise
-            _LOG.warning("no route within %.0f deg of the points; widening the roadmap's box", margin_deg)
+    passage = route_passage(wind, polar, points, start_s, nodes=nodes, seed=seed, obstacles=obstacles,
+                            land_margin_m=land_margin_m, tack_time_s=tack_time_s, gybe_time_s=gybe_time_s,
+                            progress=progress)
+    graph_route = passage.route
     t2 = _time.perf_counter()
     refinement = None
     if refine:
@@ -156,12 +128,14 @@ def plan_route(
             progress("refine", 0, 1)
         refinement = refine_graph_route(graph_route, wind, polar, obstacles, land_margin_m, tack_time_s, gybe_time_s)
     t3 = _time.perf_counter()
+    roadmap_s = sum(st.roadmap_s for st in passage.stages)
     return RoutePlan(
         route=refinement.route if refinement is not None else graph_route,
-        roadmap=roadmap,
+        roadmap=passage.roadmap,
         graph_route=graph_route,
+        stages=passage.stages,
         refinement=refinement,
-        timings_s={"roadmap": t1 - t0, "search": t2 - t1, "refine": t3 - t2, "total": t3 - t0},
+        timings_s={"roadmap": roadmap_s, "search": t2 - t0 - roadmap_s, "refine": t3 - t2, "total": t3 - t0},
     )
 
 

@@ -90,7 +90,7 @@ from scipy.interpolate import make_interp_spline
 from scipy.ndimage import distance_transform_edt, gaussian_filter
 
 from sailopt.errors import NoRouteError
-from sailopt.geo import EARTH_RADIUS_M, distance_m
+from sailopt.geo import EARTH_RADIUS_M, distance_m, intermediate_points
 from sailopt.routing.evaluate import check_manoeuvre_times, evaluate_path
 from sailopt.routing.kernels import piece_limits
 from sailopt.routing.land import GLOBE_STEP_DEG, M_PER_DEG_LAT, LandMask
@@ -131,6 +131,13 @@ _HELD_COLUMNS = 3
 _SPLINE_POINTS = 4
 """Fewest grid points per axis that CasADi's cubic B-spline accepts."""
 
+POLAR_SPLINE_KNOTS = 4
+"""Points per polar table cell (TWA, TWS) the program's polar spline goes through, interpolated
+bilinearly as the route physics does. Through the table's own points the cubic spline rose up to
+3.0% above the bilinear polar (Class 40; 0.39% on average above the beat angle), where the
+program is drawn to; with 4 points per cell at most 0.5%, 0.02% on average. On the 1050 nm GFS
+passage Ushant -> Madeira the refinement then gains 0.64% instead of 0.50%."""
+
 WIND_SPLINE_KNOTS = (3, 1, 1)
 """Points per forecast cell (time, lat, lon) the program's wind spline goes through, interpolated
 as the route physics does (linear in time), so the smooth spline stays close to the physics' wind
@@ -140,6 +147,12 @@ promised 2.5% that the physics could not sail, and no refinement was accepted; w
 per step it gains 0.47% (western approaches: 1.2%), checked by the fine-step sailing. Denser
 splines (6 per step, or 2 per cell in space) gain up to 0.1% more there but make the default
 route's refinement 2-3x slower."""
+
+DENSE_MAX_PIECES = 200
+"""Largest program (in pieces) solved again with the physics' own pieces when the first one is not
+faster. Its cost grows with the pieces (IPOPT's Hessian of the wind spline calls: ~0.1 ms per
+piece and iteration) and on ocean passages it was rarely faster: on a 1050 nm GFS passage (490
+pieces) the second solve took 40-80 s and was not faster either."""
 
 MANOEUVRE_SOLVES = 5
 """Most extra solves spent dropping the graph route's tack/gybe excursions (see :func:`refine_route`)."""
@@ -381,7 +394,9 @@ def polar_interpolant(polar: Any) -> tuple[Any, Any, Any]:
         below, below_values = np.empty(0), np.empty((0, tws.size))
     grid = np.concatenate([below, rows, 360.0 - rows[-2::-1], 360.0 - below[::-1]])
     values = np.vstack([below_values, table, table[-2::-1], below_values[::-1]])
-    table_fn = _bspline("sailopt_polar_table", [grid, tws], values[:, :, None])
+    grid, values = _refine_axis(grid, values, 0, POLAR_SPLINE_KNOTS)
+    tws_axis, values = _refine_axis(tws, values, 1, POLAR_SPLINE_KNOTS)
+    table_fn = _bspline("sailopt_polar_table", [grid, tws_axis], values[:, :, None])
     q = ca.MX.sym("q", 2)
     speed = ca.Function("sailopt_polar", [q], [table_fn(ca.vertcat(q[0], ca.fmin(ca.fmax(q[1], 0.0), tws[-1])))])
     positive = cols[cols > 0]
@@ -501,8 +516,7 @@ def refine_route(
     sample_step_m : float
         Spacing of the land and obstacle samples along each leg in the program, m.
     max_wall_time_s : float
-        IPOPT wall-time limit, s; also bounds the extra solves that drop excursions (counted from
-        the start of the refinement).
+        Wall-time limit of all the refinement's IPOPT solves together (counted from its start), s.
     drop_excursions : bool
         Try dropping the graph route's tack/gybe excursions once the first solve is accepted
         (only when a manoeuvre costs time: with both times 0 there is nothing to save); False
@@ -545,15 +559,20 @@ def refine_route(
     stats: dict[str, Any] = {"check_graph_s": graph_check_s}
     refined: Route | None = None
     try:
-        refined, reason, settings = _solve(route, wind, polar, land, obstacles, settings, stats)
-        if not reason.startswith("accepted") and settings.piece_s > settings.dense_piece_s:
+        start = _split_long_legs(route, wind, polar, settings)
+        refined, reason, settings = _solve(route, wind, polar, land, obstacles, settings, stats, start)
+        remaining = settings.max_wall_time_s - (_time.perf_counter() - began)
+        dense_pieces = int(_pieces(route, dataclasses.replace(settings, piece_s=settings.dense_piece_s)).count.sum())
+        if (not reason.startswith("accepted") and settings.piece_s > settings.dense_piece_s and remaining > 1.0
+                and dense_pieces <= DENSE_MAX_PIECES):
             # the coarse program saw a cheaper physics than the legs have (a front within a piece):
-            # solve once more with the physics' own pieces
+            # solve once more with the physics' own pieces, in the time left
             _LOG.debug("refinement with %.0f s pieces: %s; again with %.0f s pieces", settings.piece_s, reason,
                        settings.dense_piece_s)
             stats["coarse_reason"] = reason
-            dense = dataclasses.replace(settings, piece_s=settings.dense_piece_s)
-            refined, reason, settings = _solve(route, wind, polar, land, obstacles, dense, stats)
+            dense = dataclasses.replace(settings, piece_s=settings.dense_piece_s, max_wall_time_s=remaining)
+            refined, reason, settings = _solve(route, wind, polar, land, obstacles, dense, stats, start)
+            settings = dataclasses.replace(settings, max_wall_time_s=float(max_wall_time_s))
         if drop_excursions and (tack_s > 0 or gybe_s > 0) and refined is not None and reason.startswith("accepted"):
             refined, reason = _drop_manoeuvres(route, refined, reason, wind, polar, land, obstacles, settings,
                                                stats, began)
@@ -600,7 +619,7 @@ class _Settings:
 
 def _solve(
     route: Route, wind: Any, polar: Any, land: LandMask | Literal["globe"] | None, obstacles: Obstacles | None,
-    settings: _Settings, stats: dict[str, Any],
+    settings: _Settings, stats: dict[str, Any], start: Route | None = None,
 ) -> tuple[Route | None, str, _Settings]:
     """:func:`_refine` until it is not rejected for land or for a leg the physics cannot sail.
 
@@ -613,7 +632,7 @@ def _solve(
     while True:
         stats["attempts"] = stats.get("attempts", 0) + 1
         try:
-            refined, reason = _refine(route, wind, polar, land, obstacles, settings, stats)
+            refined, reason = _refine(route, wind, polar, land, obstacles, settings, stats, start)
         except _Unsailable as exc:
             if len(settings.dense_legs) >= PHYSICS_ATTEMPTS * 3:
                 raise
@@ -627,6 +646,27 @@ def _solve(
         _LOG.debug("refined route touches land or an obstacle; denser land samples")
         settings = dataclasses.replace(settings, sample_step_m=settings.sample_step_m / 3.0,
                                        buffer_scale=2.0 * settings.buffer_scale)
+
+
+def _split_long_legs(route: Route, wind: Any, polar: Any, cfg: _Settings) -> Route:
+    """The route with every leg longer than the piece length cut into equal great-circle legs.
+
+    Roadmap edges may be longer than the piece length (the physics sails them in pieces); the
+    program's legs may not (its start must be feasible). The cut route is sailed again by the
+    physics: the same great circles, so the same time to round-off.
+    """
+    lat, lon = np.asarray(route.lat, dtype=float), np.asarray(route.lon, dtype=float)
+    length = distance_m(lat[:-1], lon[:-1], lat[1:], lon[1:])
+    count = np.maximum(1, np.ceil(length / cfg.piece_m - 1e-9)).astype(np.int64)
+    if np.all(count == 1):
+        return route
+    leg = np.repeat(np.arange(count.size), count)
+    frac = (np.arange(leg.size) - np.concatenate([[0], np.cumsum(count)[:-1]])[leg]) / count[leg]
+    new_lat, new_lon = intermediate_points(lat[leg], lon[leg], lat[leg + 1], lon[leg + 1], frac)
+    new_lat, new_lon = np.append(new_lat, lat[-1]), np.append(new_lon, lon[-1])
+    first = np.concatenate([[0], np.cumsum(count)])
+    via = tuple(int(first[k]) for k in route.via_index)
+    return evaluate_path(new_lat, new_lon, wind, polar, route.time[0], cfg.tack_s, cfg.gybe_s, via_index=via)
 
 
 def _unwrapped(lon: np.ndarray) -> np.ndarray:
@@ -892,6 +932,11 @@ def _refine(
     t_cap = min(t_max_h, (float(w_time[-1]) - t_depart) / 3600.0) / duration_h
     lbx = np.zeros(x0.size)
     ubx = np.concatenate([np.ones(2 * free.size), np.full(n_inner + n - 1, t_cap)])
+    # the start is feasible by construction: a graph leg pinched below the beat angle (or run
+    # deeper than the run angle) may stay as it is, never go further (else IPOPT can declare the
+    # whole program infeasible: a 1000 nm upwind route with 70 such legs)
+    margins = np.asarray(ca.Function("sailopt_start_margins", [xv], [ca.vertcat(ca.vec(out[1, :]), ca.vec(out[2, :]))])(x0)).ravel()
+    lbg[1], lbg[2] = np.minimum(0.0, margins[:n_p]), np.minimum(0.0, margins[n_p:])
     g = ca.vertcat(*g_parts)
     # adaptive barrier update: on the GFS Biscay passage (fronts, 10 min pieces) the monotone one ran
     # into the 600-iteration limit (41 s); adaptive converges in 62 iterations (6 s), same route
@@ -937,7 +982,7 @@ class _Pieces:
     inner_times_h: np.ndarray
 
 
-PROGRAM_PIECES_PER_STEP = 2
+PROGRAM_PIECES_PER_STEP = 4
 """Pieces of a leg per forecast time step in the program (at least).
 
 Between two valid times the forecast's wind is linear in time, so a piece spanning at most half
@@ -945,7 +990,9 @@ a step is timed by the midpoint rule to second order in the wind's change; the p
 is then sailed with the exact physics (pieces of ``kernels.piece_limits``) and the fine-step
 check. Measured on the shipped sample's default route (legs of ~3 h in 3 h steps): one piece per
 leg leaves the refined route 0.13% slower than pieces of 10 min, two pieces 0.006%, at 1/30 of
-the cost (2.5 s against 78 s: the program's cost grows with its pieces' wind spline calls)."""
+the cost (2.5 s against 78 s: the program's cost grows with its pieces' wind spline calls). On
+the 1050 nm GFS passage Ushant -> Madeira (fronts) two pieces per step were not faster in the
+physics than the graph route, four gained 0.64% in 9 s."""
 
 
 def _program_piece_s(wind: Any) -> float:

@@ -1,21 +1,27 @@
-"""The PRM roadmap of the paper's §II-A: biased sea samples grown by OMPL, densely linked in numpy.
+"""One roadmap of the paper's §II-A: biased sea samples in a region, grown by OMPL, linked in numpy.
 
-:func:`build_roadmap` turns the route points (start, via points, goal), a forecast and a polar
+:func:`build_roadmap` turns the route points (start, via points, goal), a forecast and a
+:class:`~sailopt.routing.region.Region` (ellipses round the legs, or a corridor round a route)
 into a :class:`~sailopt.routing.graph.Graph`:
 
 1. the route points are validated (sea, outside obstacles, inside the forecast);
-2. OMPL's PRM grows ``nodes`` milestones from a biased sampler (uniform over the box, near
-   coasts and obstacles, and in the corridor along the legs), with the sailing-time objective
-   (the search's segment rule at the reference time) weighing its edges;
-3. every pair of nodes closer than ``max_edge_m`` (by default the wind grid resolution — the
-   paper: "segment length should be not higher than wind grid resolution") becomes a candidate
-   edge, found with a KD-tree on unit vectors (chord length is monotonic in great-circle length,
-   so the query is exact);
-4. candidates touching land (every land-raster cell the segment passes through) or meeting an obstacle are
-   rejected, vectorised in chunks.
+2. nodes are sampled in the region at ``spacing_m`` (a Poisson sample of density
+   ``1 / spacing_m**2``, uniform on the sphere, plus a share near coasts and obstacles), kept
+   where they are at sea, outside obstacles and inside the forecast grid; OMPL's PRM holds them
+   as its milestones, served by its valid-state sampler. PRM connects no neighbours itself
+   (``setMaxNearestNeighbors(0)``): its motion checks would be Python callbacks on edges the
+   numpy pass below builds anyway, so OMPL's role is the sampler and milestone store, and
+   all of its work is used;
+3. every node is linked to its nearest neighbours within ``radius_m`` (at most
+   :data:`NEIGHBOUR_CAP` times as many as a uniform sample has there on average), found with a KD-tree on unit vectors (chord length is monotonic in
+   great-circle length, so the query is exact); edges may be longer than the wind grid's
+   resolution, because the one route physics (:func:`~sailopt.routing.kernels.sail_leg`) sails
+   them in pieces no longer than it: the paper's bound is kept on the pieces;
+4. candidates touching land (every land-raster cell the segment passes through) or meeting an
+   obstacle are rejected, vectorised in chunks;
+5. ``keep`` edges given by the caller (the previous stage's route) are added as they are.
 
-PRM's own k-nearest edges are not used as graph edges: every valid one no longer than
-``max_edge_m`` is in the dense set already, and longer ones break the paper's length bound.
+:mod:`sailopt.routing.passage` chains roadmaps from coarse to fine along a passage.
 """
 
 from __future__ import annotations
@@ -31,16 +37,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from sailopt.errors import NoRouteError, SailoptError
-from sailopt.geo import (
-    EARTH_RADIUS_M,
-    LocalProjection,
-    distance_m,
-)
-from sailopt.routing import kernels
-from sailopt.routing.evaluate import epoch_seconds
+from sailopt.geo import EARTH_RADIUS_M, LocalProjection, distance_m
 from sailopt.routing.graph import Graph
 from sailopt.routing.land import M_PER_DEG_LAT, LandMask
 from sailopt.routing.obstacles import Obstacles
+from sailopt.routing.region import Region, unit_vectors
 
 _LOG = logging.getLogger(__name__)
 
@@ -50,8 +51,20 @@ Progress = Callable[[str, int, int], None]
 _EDGE_CHUNK = 500_000
 """Candidate edges checked against land and obstacles per chunk."""
 
-_LOW_DEGREE = 6.0
-"""Mean degree below which the roadmap is reported as too sparse."""
+NEIGHBOUR_CAP = 2.0
+"""A node links to at most this × ``pi * radius**2 / spacing**2`` nearest neighbours (nodes packed
+near coasts do not multiply the edges; more links can come from nodes that count it among theirs)."""
+
+LAND_PIECE_M = 20_000.0
+"""Longest straight piece an edge is cut into for the land and obstacle tests, m (a great circle
+and the straight line in lat/lon between its ends differ by ~25 m over 20 km at 45°, a
+fortieth of a land cell)."""
+
+_BOX_SAMPLES = 20_000
+"""Points sampled to find the region's lat/lon box."""
+
+_MAX_BATCHES = 20
+"""Poisson batches tried before a region is declared to hold no valid node."""
 
 
 class InvalidPointError(SailoptError, ValueError):
@@ -60,37 +73,25 @@ class InvalidPointError(SailoptError, ValueError):
 
 @dataclass(frozen=True)
 class SamplingBias:
-    """Mixture weights and spreads of the roadmap sampler.
+    """The share of roadmap nodes drawn near coasts and obstacles, and how near.
 
     Parameters
     ----------
-    uniform : float
-        Weight of uniform samples over the box.
     coast : float
-        Weight of samples near coasts and obstacles (an anchor on a coast cell or obstacle
-        boundary plus a Gaussian offset); moved to ``uniform`` when there is none.
-    corridor : float
-        Weight of samples near the legs between consecutive route points.
+        Nodes near coasts and obstacles (an anchor on a coast cell or obstacle boundary in the
+        region plus a Gaussian offset), as a fraction of the region's uniform nodes.
     coast_sigma_frac : float
-        Standard deviation of the offset around a coast/obstacle anchor, as a fraction of
-        ``max_edge_m``.
-    corridor_sigma_frac : float
-        Standard deviation of the lateral offset from a leg, as a fraction of the leg length
-        (at least ``max_edge_m``).
+        Standard deviation of the offset around an anchor, as a fraction of the link radius.
     """
 
-    uniform: float = 0.5
     coast: float = 0.3
-    corridor: float = 0.2
     coast_sigma_frac: float = 0.25
-    corridor_sigma_frac: float = 0.15
 
     def __post_init__(self) -> None:
-        weights = (self.uniform, self.coast, self.corridor)
-        if any(not (math.isfinite(w) and w >= 0) for w in weights) or sum(weights) <= 0:
-            raise ValueError(f"sampling weights must be >= 0 with a positive sum, got {weights}")
-        if not (self.coast_sigma_frac > 0 and self.corridor_sigma_frac > 0):
-            raise ValueError("sampling spreads must be positive")
+        if not (math.isfinite(self.coast) and self.coast >= 0):
+            raise ValueError(f"the coast share must be >= 0, got {self.coast}")
+        if not (math.isfinite(self.coast_sigma_frac) and self.coast_sigma_frac > 0):
+            raise ValueError(f"the coast spread must be positive, got {self.coast_sigma_frac}")
 
 
 @dataclass(frozen=True)
@@ -100,29 +101,32 @@ class RoadmapStats:
     Attributes
     ----------
     n_nodes : int
-        Nodes in the graph (sampled nodes plus route points).
+        Nodes in the graph (sampled nodes, kept nodes and route points).
     n_sampled : int
-        Nodes grown by OMPL.
+        Nodes sampled in the region (OMPL's milestones).
     n_edges : int
-        Undirected edges kept (the graph holds twice as many directed edges).
+        Undirected edges (the graph holds twice as many directed edges).
     n_candidates : int
-        Node pairs within ``max_edge_m``.
+        Node pairs linked before the land and obstacle checks.
     n_rejected_land : int
         Candidates touching land.
     n_rejected_obstacles : int
         Candidates (not on land) meeting an obstacle.
-    n_ompl_edges : int
-        Edges of OMPL's own PRM roadmap (not used as graph edges).
     mean_degree : float
         Mean number of neighbours per node.
     n_isolated : int
         Nodes without any edge.
-    max_edge_m : float
-        Longest allowed edge, m.
+    spacing_m : float
+        Mean node spacing of the uniform sample, m (its density is ``1 / spacing_m**2``).
+    radius_m : float
+        Longest link between sampled nodes, m.
+    region : str
+        ``"ellipse"`` (round the legs) or ``"capsule"`` (a corridor round a route).
     bounds : tuple of float
-        ``(lat_min, lat_max, lon_min, lon_max)`` of the sampling box, degrees (forecast convention).
+        ``(lat_min, lat_max, lon_min, lon_max)`` of the region, clipped to the forecast, degrees
+        (forecast convention).
     timings_s : dict of str to float
-        Wall time of each stage, s, and ``"total"``.
+        Wall time of each stage, s (``"ompl"``: PRM's growth, within ``"sample"``), and ``"total"``.
     """
 
     n_nodes: int
@@ -131,10 +135,11 @@ class RoadmapStats:
     n_candidates: int
     n_rejected_land: int
     n_rejected_obstacles: int
-    n_ompl_edges: int
     mean_degree: float
     n_isolated: int
-    max_edge_m: float
+    spacing_m: float
+    radius_m: float
+    region: str
     bounds: tuple[float, float, float, float]
     timings_s: dict[str, float] = field(default_factory=dict)
 
@@ -166,11 +171,6 @@ def _label_text(label: str) -> str:
 def default_max_edge_m(resolution_deg: float) -> float:
     """The paper's edge-length bound: the wind grid resolution along a meridian, m (1° = 111.2 km)."""
     return float(resolution_deg) * M_PER_DEG_LAT
-
-
-def _unit_vectors(lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
-    phi, lmb = np.radians(lat), np.radians(lon)
-    return np.stack([np.cos(phi) * np.cos(lmb), np.cos(phi) * np.sin(lmb), np.sin(phi)], axis=1)
 
 
 class _Domain:
@@ -230,67 +230,83 @@ def _forecast_lon(lon: np.ndarray, ref: float, lon0: float) -> np.ndarray:
     return ref_f + (np.mod(np.asarray(lon, dtype=float) - ref + 180.0, 360.0) - 180.0)
 
 
-def _make_draw(domain: _Domain, points_lat: np.ndarray, points_lon: np.ndarray, bias: SamplingBias,
-               max_edge_m: float, seed: int) -> Callable[[int], tuple[np.ndarray, np.ndarray]]:
-    """The biased, deterministic batch sampler ``draw(n) -> (x, y)`` of valid states (m)."""
-    rng = np.random.default_rng(seed)
-    proj = domain.proj
-    lat_min, lat_max, lon_min, lon_max = domain.box
-    anchors_lat, anchors_lon = [np.empty(0)], [np.empty(0)]
-    if domain.land is not None:
-        la, lo = domain.land.coast_points(lat_min, lat_max, lon_min, lon_max)
-        anchors_lat.append(la)
-        anchors_lon.append(lo)
-    if domain.obstacles is not None:
-        la, lo = domain.obstacles.boundary_points(step_m=1000.0)
-        anchors_lat.append(la)
-        anchors_lon.append(lo)
-    ax, ay = proj.forward(np.concatenate(anchors_lat), np.concatenate(anchors_lon))
-    px, py = proj.forward(points_lat, points_lon)
-    leg_len = np.hypot(np.diff(px), np.diff(py))
-    weights = np.array([bias.uniform, bias.coast if ax.size else 0.0, bias.corridor if leg_len.sum() > 0 else 0.0])
-    weights = weights / weights.sum() if weights.sum() > 0 else np.array([1.0, 0.0, 0.0])
-    bx, by = proj.forward(np.array([lat_min, lat_max, lat_min, lat_max]), np.array([lon_min, lon_min, lon_max, lon_max]))
-    x_lo, x_hi, y_lo, y_hi = bx.min(), bx.max(), by.min(), by.max()
-    coast_sigma = bias.coast_sigma_frac * max_edge_m
-    leg_p = leg_len / leg_len.sum() if leg_len.sum() > 0 else None
+def region_bounds(region: Region, lon0: float, wind: Any) -> tuple[float, float, float, float]:
+    """The region's ``(lat_min, lat_max, lon_min, lon_max)``, degrees, in the forecast's longitude
+    convention (``lon0``: its first longitude), clipped to the forecast grid."""
+    lat, lon = region.sample(_BOX_SAMPLES / region.cap_area_m2, np.random.default_rng(0))
+    lat = np.concatenate([lat, region.lat])
+    lon = _forecast_lon(np.concatenate([lon, region.lon]), float(region.lon[0]), lon0)
+    pad = region.size_m.max() / M_PER_DEG_LAT * 0.05
+    box = [float(lat.min()) - pad, float(lat.max()) + pad, float(lon.min()) - pad, float(lon.max()) + pad]
+    box[0], box[1] = max(box[0], float(wind.lat[0]), -89.0), min(box[1], float(wind.lat[-1]), 89.0)
+    if not wind.is_global:
+        box[2], box[3] = max(box[2], float(wind.lon[0])), min(box[3], float(wind.lon[-1]))
+    return box[0], box[1], box[2], box[3]
 
-    def candidates(n: int) -> tuple[np.ndarray, np.ndarray]:
-        kind = rng.choice(3, size=n, p=weights)
-        x = rng.uniform(x_lo, x_hi, n)
-        y = rng.uniform(y_lo, y_hi, n)
-        near = np.flatnonzero(kind == 1)
-        if near.size:
-            k = rng.integers(0, ax.size, near.size)
-            x[near] = ax[k] + rng.normal(0.0, coast_sigma, near.size)
-            y[near] = ay[k] + rng.normal(0.0, coast_sigma, near.size)
-        lane = np.flatnonzero(kind == 2)
-        if lane.size:
-            leg = rng.choice(leg_len.size, size=lane.size, p=leg_p)
-            t = rng.uniform(0.0, 1.0, lane.size)
-            ux, uy = (px[leg + 1] - px[leg]) / leg_len[leg], (py[leg + 1] - py[leg]) / leg_len[leg]
-            off = rng.normal(0.0, 1.0, lane.size) * np.maximum(bias.corridor_sigma_frac * leg_len[leg], max_edge_m)
-            x[lane] = px[leg] + t * (px[leg + 1] - px[leg]) - uy * off
-            y[lane] = py[leg] + t * (py[leg + 1] - py[leg]) + ux * off
-        return x, y
 
-    def draw(n: int) -> tuple[np.ndarray, np.ndarray]:
-        xs, ys, have, tried = [], [], 0, 0
-        while have < n:
-            batch = max(1024, 2 * (n - have))
-            x, y = candidates(batch)
+class _NodeSampler:
+    """Deterministic batches of valid nodes (x, y in m of the domain's projection) in a region.
+
+    A batch is a Poisson sample of the region at density ``1 / spacing_m**2``, plus ``coast`` as
+    many points round the coast and obstacle anchors inside the region, in random order, kept
+    where valid (sea, outside obstacles, inside the forecast grid and the region). The first batch
+    is the roadmap's node set; :meth:`draw` serves it in order, then further batches (OMPL may ask
+    for a few more states than it keeps).
+    """
+
+    def __init__(self, domain: _Domain, region: Region, spacing_m: float, coast_sigma_m: float,
+                 coast: float, seed: int) -> None:
+        self._rng = np.random.default_rng(seed)
+        self._domain, self._region, self._spacing_m = domain, region, spacing_m
+        self._coast, self._sigma = coast, coast_sigma_m
+        anchors_lat, anchors_lon = [np.empty(0)], [np.empty(0)]
+        if domain.land is not None:
+            la, lo = domain.land.coast_points(*domain.box)
+            anchors_lat.append(la)
+            anchors_lon.append(lo)
+        if domain.obstacles is not None:
+            la, lo = domain.obstacles.boundary_points(step_m=1000.0)
+            anchors_lat.append(la)
+            anchors_lon.append(lo)
+        a_lat, a_lon = np.concatenate(anchors_lat), np.concatenate(anchors_lon)
+        inside = region.contains(a_lat, a_lon) if a_lat.size else np.zeros(0, bool)
+        self._ax, self._ay = domain.proj.forward(a_lat[inside], a_lon[inside])
+        self._queue = [self.batch()]
+        self._first = int(self._queue[0][0].size)
+
+    @property
+    def first_size(self) -> int:
+        """Nodes in the first batch: the roadmap's node count."""
+        return self._first
+
+    def batch(self, fraction: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """Valid nodes of one Poisson sample at ``fraction`` of the density (x, y in m)."""
+        rng, domain, proj = self._rng, self._domain, self._domain.proj
+        for _ in range(_MAX_BATCHES):
+            lat, lon = self._region.sample(fraction / self._spacing_m**2, rng)
+            x, y = proj.forward(lat, _forecast_lon(lon, proj.lon0_deg, float(domain.wind.lon[0])))
+            if self._ax.size and self._coast > 0:
+                n_near = rng.poisson(self._coast * x.size)
+                k = rng.integers(0, self._ax.size, n_near)
+                x = np.concatenate([x, self._ax[k] + rng.normal(0.0, self._sigma, n_near)])
+                y = np.concatenate([y, self._ay[k] + rng.normal(0.0, self._sigma, n_near)])
+            order = rng.permutation(x.size)
+            x, y = x[order], y[order]
             lat, lon = proj.inverse(x, y)
-            ok = domain.valid(lat, lon)
-            xs.append(x[ok])
-            ys.append(y[ok])
-            have += int(ok.sum())
-            tried += batch
-            if tried > 200 * n + 100_000 and have < 0.01 * tried:
-                raise NoRouteError(f"the sampling box {domain.box} is almost all land or obstacles "
-                                   f"({have} valid of {tried} samples)")
-        return np.concatenate(xs)[:n], np.concatenate(ys)[:n]
+            ok = domain.valid(lat, lon) & self._region.contains(lat, lon)
+            if ok.any():
+                return x[ok], y[ok]
+        raise NoRouteError("no node of the roadmap's region is at sea, outside the obstacles and inside "
+                           "the forecast: the passage is enclosed by land or obstacles")
 
-    return draw
+    def draw(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The next ``n`` nodes."""
+        while (have := sum(q[0].size for q in self._queue)) < n:
+            self._queue.append(self.batch(min(1.0, max(n - have, 256) / max(self._first, 1))))
+        x = np.concatenate([q[0] for q in self._queue])
+        y = np.concatenate([q[1] for q in self._queue])
+        self._queue = [(x[n:], y[n:])]
+        return x[:n], y[:n]
 
 
 def _validate_points(labels: list[str], lat: np.ndarray, lon: np.ndarray, domain: _Domain) -> None:
@@ -312,57 +328,50 @@ def build_roadmap(
     points: Sequence[tuple[float, float]],
     *,
     wind: Any,
-    polar: Any,
-    nodes: int = 3000,
+    region: Region,
+    spacing_m: float,
+    radius_m: float,
     seed: int = 0,
     obstacles: Obstacles | None = None,
     land: LandMask | Literal["globe"] | None = "globe",
     land_margin_m: float = 0.0,
-    margin_deg: float = 1.0,
-    max_edge_m: float | None = None,
     time: Any = None,
     bias: SamplingBias | None = None,
-    planner: Literal["PRM", "PRMstar"] = "PRM",
-    ompl_objective: Literal["length", "time"] = "time",
+    keep: tuple[np.ndarray, np.ndarray] | None = None,
     progress: Progress | None = None,
 ) -> Roadmap:
-    """Build the routing roadmap for a passage through ``points``.
+    """Build one roadmap for a passage through ``points``, with nodes in ``region``.
 
     Parameters
     ----------
     points : sequence of (lat, lon)
-        Start, via points, goal, degrees (any longitude convention); at least two.
+        Start, via points, goal, degrees (any longitude convention); at least two. They are
+        nodes of the graph, named ``"start"``, ``"via1"``..., ``"goal"``.
     wind : sailopt.weather.WindField
-        Forecast; nodes are kept inside its grid, and its resolution bounds the edge length.
-    polar : sailopt.boat.Polar
-        Boat polar, for the sailing-time objective of OMPL's PRM.
-    nodes : int
-        Number of nodes sampled by OMPL (the route points come on top).
+        Forecast; nodes are kept inside its grid.
+    region : Region
+        Where nodes are sampled.
+    spacing_m : float
+        Mean node spacing, m: the uniform sample has ``area / spacing_m**2`` nodes.
+    radius_m : float
+        Longest link between two nodes, m (each node links to its nearest within it, at most
+        :data:`NEIGHBOUR_CAP` times the mean count of the uniform sample).
     seed : int
         Seed of the sampler; equal seeds give equal roadmaps.
     obstacles : Obstacles, optional
         Circles, lines and exclusion zones to avoid.
     land : LandMask, "globe" or None
-        Land to avoid: a prepared mask, ``"globe"`` for global-land-mask over the box (with
-        ``land_margin_m``), or None for open water.
+        Land to avoid: a prepared mask, ``"globe"`` for global-land-mask over the region's box
+        (with ``land_margin_m``), or None for open water.
     land_margin_m : float
         Safety margin from land, m (only with ``land="globe"``).
-    margin_deg : float
-        Margin around the route points' bounding box, degrees; the box is clipped to the forecast.
-    max_edge_m : float, optional
-        Longest edge, m; default the wind grid resolution along a meridian (0.25° → 27.8 km).
     time : np.datetime64, optional
-        Reference time of the wind for the objective and the forecast check; default the first
-        forecast time.
+        Reference time of the forecast check; default the first forecast time.
     bias : SamplingBias, optional
-        Sampler mixture; default :class:`SamplingBias()`.
-    planner : {"PRM", "PRMstar"}
-        OMPL roadmap planner.
-    ompl_objective : {"length", "time"}
-        Objective PRM weighs its own edges with while the roadmap grows: the sailing time at the
-        reference time by the search's own compiled segment rule (default; a Python callback
-        of a few µs per PRM edge) or OMPL's path length. The nodes, and therefore the graph,
-        are the same either way: PRM's edges are not kept.
+        Share of nodes near coasts and obstacles; default :class:`SamplingBias()`.
+    keep : (lat, lon), optional
+        A path (degrees) whose nodes and consecutive edges are added as they are, whatever their
+        length (the previous stage's route, so a finer stage never loses it).
     progress : callable, optional
         ``progress(stage, done, total)``.
 
@@ -375,7 +384,7 @@ def build_roadmap(
     InvalidPointError
         A route point is on land, inside an obstacle or outside the forecast.
     NoRouteError
-        A route point has no edge (too few nodes for the area, or enclosed by land).
+        A route point has no edge (the region is too sparse there, or enclosed by land).
     """
     t_start = _time.perf_counter()
     timings: dict[str, float] = {}
@@ -383,29 +392,16 @@ def build_roadmap(
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
         raise ValueError("points must be a sequence of at least two finite (lat, lon) pairs")
-    if nodes < 1:
-        raise ValueError(f"nodes must be >= 1, got {nodes}")
-    if not margin_deg >= 0:
-        raise ValueError(f"margin_deg must be >= 0, got {margin_deg}")
+    for name, value in (("spacing_m", spacing_m), ("radius_m", radius_m)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be positive, got {value}")
     labels = point_labels(pts.shape[0])
     time_ref = wind.time[0] if time is None else np.datetime64(time, "ns")
-    max_edge = default_max_edge_m(wind.resolution_deg) if max_edge_m is None else float(max_edge_m)
-    if not max_edge > 0:
-        raise ValueError(f"max_edge_m must be positive, got {max_edge_m}")
     bias = SamplingBias() if bias is None else bias
-    if ompl_objective not in ("length", "time"):
-        raise ValueError(f"ompl_objective must be 'length' or 'time', got {ompl_objective!r}")
-
+    lon0 = float(wind.lon[0])
     p_lat = pts[:, 0]
-    p_lon = _forecast_lon(pts[:, 1], pts[0, 1], float(wind.lon[0]))
-    box = (
-        max(float(p_lat.min()) - margin_deg, float(wind.lat[0]), -89.0),
-        min(float(p_lat.max()) + margin_deg, float(wind.lat[-1]), 89.0),
-        float(p_lon.min()) - margin_deg,
-        float(p_lon.max()) + margin_deg,
-    )
-    if not wind.is_global:
-        box = (box[0], box[1], max(box[2], float(wind.lon[0])), min(box[3], float(wind.lon[-1])))
+    p_lon = _forecast_lon(pts[:, 1], pts[0, 1], lon0)
+    box = region_bounds(region, lon0, wind)
 
     report("land", 0, 1)
     t0 = _time.perf_counter()
@@ -418,77 +414,37 @@ def build_roadmap(
     report("land", 1, 1)
     _validate_points(labels, p_lat, p_lon, domain)
 
-    from sailopt.routing.ompl_adapter import grow_roadmap
-
     t0 = _time.perf_counter()
-    proj = domain.proj
-    ky = math.radians(1.0) * EARTH_RADIUS_M
-    kx = ky * math.cos(math.radians(proj.lat0_deg))
-
-    w_args = kernels.wind_arrays(wind)
-    p_args = kernels.polar_arrays(polar)
-    t_ref = float(epoch_seconds(time_ref))
-    pieces = kernels.piece_limits(wind)
-
-    def motion_cost(x1: float, y1: float, x2: float, y2: float) -> float:
-        # the search's own compiled leg physics, on plain floats
-        return kernels.segment_time(t_ref, proj.lat0_deg + y1 / ky, proj.lon0_deg + x1 / kx,
-                                    proj.lat0_deg + y2 / ky, proj.lon0_deg + x2 / kx, *pieces, *w_args, *p_args)
-
-    bx, by = proj.forward(np.array(box[:2] * 2), np.array([box[2], box[2], box[3], box[3]]))
-    ompl_map = grow_roadmap(
-        bounds=(float(bx.min()), float(bx.max()), float(by.min()), float(by.max())),
-        is_valid=domain.scalar_valid(),
-        draw=_make_draw(domain, p_lat, p_lon, bias, max_edge, seed),
-        nodes=nodes,
-        motion_cost=motion_cost if ompl_objective == "time" else None,
-        planner=planner,
-        progress=report,
-    )
-    s_lat, s_lon = proj.inverse(ompl_map.x, ompl_map.y)
-    lat = np.concatenate([s_lat, p_lat])
-    lon = np.concatenate([s_lon, p_lon])
-    n = lat.size
+    s_lat, s_lon, timings["ompl"] = _grow_nodes(domain, region, spacing_m, radius_m, bias, seed, report)
+    k_lat, k_lon, k_new, k_ids = _kept_path(keep, p_lat, p_lon, lon0)
+    lat = np.concatenate([s_lat, k_lat[k_new], p_lat])
+    lon = np.concatenate([s_lon, k_lon[k_new], p_lon])
+    n_sampled, n = s_lat.size, lat.size
+    k_ids = np.where(k_new, n_sampled + np.cumsum(k_new) - 1, n - p_lat.size + k_ids)
     timings["sample"] = _time.perf_counter() - t0
 
     report("pairs", 0, 1)
     t0 = _time.perf_counter()
-    chord = 2.0 * math.sin(min(max_edge / (2.0 * EARTH_RADIUS_M), math.pi / 2))
-    pairs = cKDTree(_unit_vectors(lat, lon)).query_pairs(chord * (1 + 1e-9), output_type="ndarray").astype(np.int64)
-    i, j = pairs[:, 0], pairs[:, 1]
-    short = distance_m(lat[i], lon[i], lat[j], lon[j]) <= max_edge
-    i, j = i[short], j[short]
+    i, j = _link(lat, lon, radius_m, max(8, math.ceil(NEIGHBOUR_CAP * math.pi * (radius_m / spacing_m) ** 2)))
     timings["pairs"] = _time.perf_counter() - t0
     report("pairs", 1, 1)
 
     t0 = _time.perf_counter()
-    keep = np.ones(i.size, dtype=bool)
-    n_land = n_obs = 0
-    for start in range(0, i.size, _EDGE_CHUNK):
-        sl = slice(start, start + _EDGE_CHUNK)
-        a, b = i[sl], j[sl]
-        ok = np.ones(a.size, dtype=bool)
-        if land is not None:
-            ok &= ~land.segments_on_land(lat[a], lon[a], lat[b], lon[b])
-            n_land += int((~ok).sum())
-        if domain.obstacles is not None:
-            idx = np.flatnonzero(ok)
-            hit = domain.obstacles.segments_blocked(lat[a[idx]], lon[a[idx]], lat[b[idx]], lon[b[idx]])
-            ok[idx[hit]] = False
-            n_obs += int(hit.sum())
-        keep[sl] = ok
-        report("check", min(start + _EDGE_CHUNK, i.size), i.size)
-    i, j = i[keep], j[keep]
+    ok, n_land, n_obs = _sea_edges(domain, lat, lon, i, j, report)
+    n_candidates = int(i.size)
+    i, j = i[ok], j[ok]
+    if k_ids.size > 1:  # the kept path's own edges, already sailed by a previous stage
+        i, j = np.concatenate([i, k_ids[:-1]]), np.concatenate([j, k_ids[1:]])
     timings["check"] = _time.perf_counter() - t0
 
     t0 = _time.perf_counter()
     degree = np.bincount(np.concatenate([i, j]), minlength=n)
-    names = {label: nodes + k for k, label in enumerate(labels)}
+    names = {label: n - pts.shape[0] + k for k, label in enumerate(labels)}
     for label, node in names.items():
         if degree[node] == 0:
             raise NoRouteError(
-                f"{_label_text(label)} has no sea edge within {max_edge:.0f} m; "
-                f"use more nodes or a longer max_edge_m"
+                f"{_label_text(label)} has no sea edge within {radius_m:.0f} m; "
+                f"use more nodes"
             )
     graph = Graph.from_edges(lat, lon, np.concatenate([i, j]), np.concatenate([j, i]), names=names)
     timings["graph"] = _time.perf_counter() - t0
@@ -497,13 +453,127 @@ def build_roadmap(
 
     mean_degree = float(degree.mean())
     n_isolated = int((degree == 0).sum())
-    log = _LOG.warning if mean_degree < _LOW_DEGREE or n_isolated > 0.01 * n else _LOG.info
-    log("roadmap: %d nodes, %d edges, mean degree %.1f, %d isolated nodes (max edge %.0f m)%s",
-        n, i.size, mean_degree, n_isolated, max_edge,
-        "; too sparse for the area: use more nodes" if log is _LOG.warning else "")
+    _LOG.info("roadmap (%s): %d nodes, %d edges, mean degree %.1f, %d isolated nodes (spacing %.0f m, links <= %.0f m)",
+              region.kind, n, i.size, mean_degree, n_isolated, spacing_m, radius_m)
     stats = RoadmapStats(
-        n_nodes=n, n_sampled=nodes, n_edges=int(i.size), n_candidates=int(keep.size),
-        n_rejected_land=n_land, n_rejected_obstacles=n_obs, n_ompl_edges=int(ompl_map.edges.shape[0]),
-        mean_degree=mean_degree, n_isolated=n_isolated, max_edge_m=max_edge, bounds=box, timings_s=timings,
+        n_nodes=n, n_sampled=n_sampled, n_edges=int(i.size), n_candidates=n_candidates,
+        n_rejected_land=n_land, n_rejected_obstacles=n_obs, mean_degree=mean_degree, n_isolated=n_isolated,
+        spacing_m=float(spacing_m), radius_m=float(radius_m), region=region.kind, bounds=box, timings_s=timings,
     )
     return Roadmap(graph, stats)
+
+
+def _kept_path(keep: tuple[np.ndarray, np.ndarray] | None, p_lat: np.ndarray, p_lon: np.ndarray,
+               lon0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The kept path's positions, which of them are new nodes, and the route point each other one is."""
+    if keep is None:
+        return np.empty(0), np.empty(0), np.zeros(0, bool), np.zeros(0, np.int64)
+    k_lat = np.asarray(keep[0], dtype=float)
+    k_lon = _forecast_lon(np.asarray(keep[1], dtype=float), float(p_lon[0]), lon0)
+    same = (np.abs(k_lat[:, None] - p_lat[None, :]) < 1e-9) & (np.abs(k_lon[:, None] - p_lon[None, :]) < 1e-9)
+    return k_lat, k_lon, ~same.any(axis=1), np.argmax(same, axis=1)
+
+
+def _grow_nodes(domain: _Domain, region: Region, spacing_m: float, radius_m: float, bias: SamplingBias,
+                seed: int, report: Progress) -> tuple[np.ndarray, np.ndarray, float]:
+    """The region's sampled nodes (lat, lon), as OMPL's PRM milestones in sampling order, and OMPL's time, s."""
+    from sailopt.routing.ompl_adapter import grow_roadmap
+
+    sampler = _NodeSampler(domain, region, spacing_m, bias.coast_sigma_frac * radius_m, bias.coast, seed)
+    proj = domain.proj
+    lat_min, lat_max, lon_min, lon_max = domain.box
+    bx, by = proj.forward(np.array([lat_min, lat_max, lat_min, lat_max]), np.array([lon_min, lon_min, lon_max, lon_max]))
+    ompl_map = grow_roadmap(
+        bounds=(float(bx.min()), float(bx.max()), float(by.min()), float(by.max())),
+        is_valid=domain.scalar_valid(),
+        draw=sampler.draw,
+        nodes=sampler.first_size,
+        max_neighbours=0,  # the links are built in numpy (see the module docstring)
+        progress=report,
+    )
+    lat, lon = proj.inverse(ompl_map.x, ompl_map.y)
+    return lat, lon, ompl_map.grow_s
+
+
+def _link(lat: np.ndarray, lon: np.ndarray, radius_m: float, most: int) -> tuple[np.ndarray, np.ndarray]:
+    """Undirected candidate edges ``(i, j)``, ``i < j``: each node's ``most`` nearest neighbours within ``radius_m``."""
+    xyz = unit_vectors(lat, lon)
+    chord = 2.0 * math.sin(min(radius_m / (2.0 * EARTH_RADIUS_M), math.pi / 2))
+    k = min(most + 1, lat.size)
+    dist, nbr = cKDTree(xyz).query(xyz, k=k, distance_upper_bound=chord * (1 + 1e-9))
+    src = np.repeat(np.arange(lat.size, dtype=np.int64), k).reshape(lat.size, k)
+    found = np.isfinite(dist) & (nbr != src)
+    a, b = src[found], nbr[found].astype(np.int64)
+    a, b = np.minimum(a, b), np.maximum(a, b)
+    key = np.unique(a * lat.size + b)
+    i, j = key // lat.size, key % lat.size
+    short = distance_m(lat[i], lon[i], lat[j], lon[j]) <= radius_m
+    return i[short], j[short]
+
+
+def _sea_edges(domain: _Domain, lat: np.ndarray, lon: np.ndarray, i: np.ndarray, j: np.ndarray,
+               report: Progress) -> tuple[np.ndarray, int, int]:
+    """Which candidate edges stay clear of land and obstacles, with the counts rejected by each.
+
+    An edge is tested along its great circle, as the boat sails it: cut into straight pieces of
+    at most :data:`LAND_PIECE_M` (the land raster and the obstacles test straight lines, which
+    a long edge's great circle leaves by kilometres).
+    """
+    keep = np.ones(i.size, dtype=bool)
+    n_land = n_obs = 0
+    xyz = unit_vectors(lat, lon)
+    chunk = max(1, _EDGE_CHUNK // 4)
+    for start in range(0, i.size, chunk):
+        sl = slice(start, start + chunk)
+        a, b = i[sl], j[sl]
+        owner, la1, lo1, la2, lo2 = _great_circle_pieces(xyz, lat, lon, a, b)
+        ok = np.ones(a.size, dtype=bool)
+        if domain.land is not None:
+            hit = domain.land.segments_on_land(la1, lo1, la2, lo2)
+            ok &= np.bincount(owner[hit], minlength=a.size) == 0
+            n_land += int((~ok).sum())
+        if domain.obstacles is not None:
+            idx = np.flatnonzero(ok[owner])
+            hit = domain.obstacles.segments_blocked(la1[idx], lo1[idx], la2[idx], lo2[idx])
+            blocked = np.bincount(owner[idx[hit]], minlength=a.size) > 0
+            n_obs += int((blocked & ok).sum())
+            ok &= ~blocked
+        keep[sl] = ok
+        report("check", min(start + chunk, i.size), i.size)
+    return keep, n_land, n_obs
+
+
+def _great_circle_pieces(xyz: np.ndarray, lat: np.ndarray, lon: np.ndarray, a: np.ndarray,
+                         b: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Edges ``a -> b`` cut along their great circles into pieces of at most :data:`LAND_PIECE_M`.
+
+    Returns each piece's edge (index into ``a``) and its ends (degrees; longitudes continuous
+    with ``lon[a]``).
+    """
+    u, v = xyz[a], xyz[b]
+    angle = np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), np.sum(u * v, axis=1))
+    count = np.maximum(1, np.ceil(angle * EARTH_RADIUS_M / LAND_PIECE_M).astype(np.int64))
+    owner = np.repeat(np.arange(a.size), count)
+    first = np.cumsum(count) - count
+    k = np.arange(owner.size) - first[owner]
+    f1, f2 = k / count[owner], (k + 1) / count[owner]
+
+    def point(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        om = angle[owner]
+        sin_om = np.sin(om)
+        safe = sin_om > 1e-12
+        wa = np.where(safe, np.sin((1 - f) * om) / np.where(safe, sin_om, 1.0), 1 - f)
+        wb = np.where(safe, np.sin(f * om) / np.where(safe, sin_om, 1.0), f)
+        p = wa[:, None] * u[owner] + wb[:, None] * v[owner]
+        p_lat = np.degrees(np.arcsin(np.clip(p[:, 2] / np.linalg.norm(p, axis=1), -1.0, 1.0)))
+        p_lon = np.degrees(np.arctan2(p[:, 1], p[:, 0]))
+        ref = lon[a][owner]
+        return p_lat, ref + (np.mod(p_lon - ref + 180.0, 360.0) - 180.0)
+
+    single = count[owner] == 1
+    la1, lo1 = point(f1)
+    la2, lo2 = point(f2)
+    # pieces that are whole edges keep the nodes' own coordinates (no round-off at the ends)
+    la1[single], lo1[single] = lat[a][owner[single]], lon[a][owner[single]]
+    la2[single], lo2[single] = lat[b][owner[single]], lon[b][owner[single]]
+    return owner, la1, lo1, la2, lo2
