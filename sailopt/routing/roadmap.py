@@ -56,9 +56,9 @@ NEIGHBOUR_CAP = 2.0
 near coasts do not multiply the edges; more links can come from nodes that count it among theirs)."""
 
 LAND_PIECE_M = 20_000.0
-"""Longest straight piece an edge is cut into for the land and obstacle tests, m (a great circle
-and the straight line in lat/lon between its ends differ by ~25 m over 20 km at 45°, a
-fortieth of a land cell)."""
+"""Longest straight piece an edge is cut into for the land and obstacle tests, m (over 20 km a
+great circle and the straight lat/lon line between its ends differ by metres, far below a
+land cell of ~0.9 km)."""
 
 _BOX_SAMPLES = 20_000
 """Points sampled to find the region's lat/lon box."""
