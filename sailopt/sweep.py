@@ -358,9 +358,10 @@ class SweepResult:
         (the roadmap route's passage before refinement, s), ``error`` (None, or why the run
         failed).
     roadmap : RoadmapStats
-        Statistics of the shared roadmap of the first box (runs that found no route there for a
-        reason of :data:`~sailopt.routing.planner.WIDENING_REASONS` were run again on a roadmap of
-        the next box of :data:`~sailopt.routing.planner.BOX_MARGINS_DEG`, as ``plan_route`` does).
+        Statistics of the shared coarse roadmap of the first detour (runs that found no route
+        there for a reason of :data:`~sailopt.routing.passage.WIDENING_REASONS` were run again on
+        the coarse roadmap of the next of :data:`~sailopt.routing.passage.DETOURS`, as
+        ``plan_route`` does); each run's corridor stages are its own.
     timings_s : dict of str to float
         Wall time of ``"roadmap"`` (build on the client), ``"sweep"`` (connecting to, or
         starting, the cluster and all runs) and ``"total"``, s.

@@ -51,9 +51,18 @@ def check_result(res: RefineResult) -> None:
         assert res.solver_stats.get("manoeuvres_removed", 0) == dropped  # absent: the step did not run
     else:
         assert res.route is res.graph_route
-    if res.refined_route is not None:  # the evaluator split no refined leg: it sampled the program's wind
-        assert res.refined_route.n_waypoints == res.graph_route.n_waypoints
+    if res.refined_route is not None:  # the program's waypoints: graph legs longer than a piece cut, no leg split after
+        refined = res.refined_route
+        assert refined.n_waypoints == res.solver_stats["program_waypoints"] >= res.graph_route.n_waypoints
+        legs = distance_m(refined.lat[:-1], refined.lon[:-1], refined.lat[1:], refined.lon[1:])
+        assert np.all(legs <= res.solver_stats["piece_m"])
     assert crosses_land(res.route.lat, res.route.lon) == []
+
+
+def side_runs(route) -> list[int]:
+    """The route's tack sides, leg by leg, with repeats dropped (+1 starboard, -1 port)."""
+    side = np.where(route.tack[:-1] >= 0, 1, -1)
+    return [int(v) for k, v in enumerate(side) if k == 0 or v != side[k - 1]]
 
 
 def uniform_wind(from_deg: float) -> WindField:
@@ -108,7 +117,8 @@ def test_class40_dead_upwind_extra_tacks_are_dropped(class40, seed):
     assert "removed" in res.reason
     kept = refine_route(graph, wind, class40, land=None, tack_time_s=60.0, gybe_time_s=40.0, drop_excursions=False)
     assert kept.improved, kept.reason
-    assert (kept.route.tacks, kept.route.gybes) == (graph.tacks, graph.gybes)
+    assert kept.route.tacks + kept.route.gybes == graph.tacks + graph.gybes  # sides kept; a gybe may turn into a tack
+    assert side_runs(kept.route) == side_runs(graph)
     assert "manoeuvres_removed" not in kept.solver_stats
     assert res.route.duration_s <= kept.route.duration_s
 

@@ -256,7 +256,8 @@ def test_to_dict_is_json(sweep, members) -> None:
     bad = [r for r in data["runs"] if r["member"] == str(members["bad"])]
     assert all(r["duration_s"] is None and "bad.nc" in r["error"] for r in bad)
     assert data["best"]["depart"].endswith("Z") and data["best"]["duration_s"] == sweep.best.duration_s
-    assert data["roadmap"]["nodes"] == NODES + 2
+    assert data["roadmap"]["nodes"] == sweep.roadmap.n_nodes
+    assert abs(sweep.roadmap.n_nodes - NODES) < 5 * NODES**0.5 + 2  # a Poisson set of NODES expected, plus the ends
 
 
 def test_write_csv_nc_and_plot(sweep, tmp_path) -> None:

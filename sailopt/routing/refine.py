@@ -59,9 +59,13 @@ its pair of manoeuvres, a run at either end its single one. The moved polyline i
 exactly; when it is already faster than the current best (in a steady wind it is, by the
 manoeuvre times saved) the program is solved again from it (its waypoints, tack sides,
 manoeuvres and times), and the result replaces the current best only when it passes the
-acceptance below and is faster. Greedy: after every gain the runs are listed again; at most
-``MANOEUVRE_SOLVES`` solves within ``max_wall_time_s``. The refined route may therefore have
-fewer manoeuvres than the graph route, never more.
+acceptance below and is faster. First all the moves are made at once, without solving: runs
+are moved, shortest first, while the moved polyline sails faster exactly and stays clear of land
+and obstacles, and the program is solved once from the result (a zig-zag upwind graph route with
+ten excursions needs one solve, not ten). Then greedily, one run at a time: after every gain the
+runs are listed again; at most ``MANOEUVRE_SOLVES`` solves in all, sharing as many IPOPT
+iterations as the first solve took (``DROP_MIN_ITERATIONS`` at least).
+The refined route may therefore have fewer manoeuvres than the graph route, never more.
 
 Acceptance
 ----------
@@ -157,6 +161,12 @@ pieces) the second solve took 40-80 s and was not faster either."""
 MANOEUVRE_SOLVES = 5
 """Most extra solves spent dropping the graph route's tack/gybe excursions (see :func:`refine_route`)."""
 
+DROP_MIN_ITERATIONS = 100
+"""IPOPT iterations that all the solves dropping excursions share: as many as the first solve
+took, at least this many (and at most ``max_iter``). In a changing wind a moved excursion rarely
+pays: on the shipped sample, five solves of single moved runs (600 iterations each, 26 s apiece)
+gained nothing over the first solve (352 iterations, 14 s)."""
+
 
 @dataclass(frozen=True, eq=False)
 class RefineResult:
@@ -182,7 +192,9 @@ class RefineResult:
     solver_stats : mapping
         ``status`` (IPOPT's return status), ``success``, ``iterations``, ``nlp_duration_s`` (the
         program's own arrival time, s), ``variables``, ``constraints``, ``land_samples``,
-        ``wall_s`` (total refinement wall time, s); only ``wall_s`` when the program was not solved.
+        ``wall_s`` (total refinement wall time, s), ``piece_m`` (longest refined leg, m) and
+        ``program_waypoints`` (the graph route's waypoints once its legs longer than ``piece_m``
+        are cut: the refined route's); the solver entries are absent when no program was solved.
         The solver entries describe the solve of the returned refined route. When the first solve
         was accepted and ``drop_excursions`` also ``manoeuvre_solves`` (extra solves spent
         dropping excursions), ``manoeuvre_candidates_screened`` (candidates not solved: their
@@ -520,7 +532,8 @@ def refine_route(
     drop_excursions : bool
         Try dropping the graph route's tack/gybe excursions once the first solve is accepted
         (only when a manoeuvre costs time: with both times 0 there is nothing to save); False
-        keeps exactly the graph route's manoeuvres.
+        keeps the graph route's tack sides, so its number of manoeuvres (a gybe becomes a tack
+        when the refined legs round it sail upwind).
 
     Returns
     -------
@@ -560,6 +573,7 @@ def refine_route(
     refined: Route | None = None
     try:
         start = _split_long_legs(route, wind, polar, settings)
+        stats.update(program_waypoints=start.n_waypoints, piece_m=piece)
         refined, reason, settings = _solve(route, wind, polar, land, obstacles, settings, stats, start)
         remaining = settings.max_wall_time_s - (_time.perf_counter() - began)
         dense_pieces = int(_pieces(route, dataclasses.replace(settings, piece_s=settings.dense_piece_s)).count.sum())
@@ -574,8 +588,9 @@ def refine_route(
             refined, reason, settings = _solve(route, wind, polar, land, obstacles, dense, stats, start)
             settings = dataclasses.replace(settings, max_wall_time_s=float(max_wall_time_s))
         if drop_excursions and (tack_s > 0 or gybe_s > 0) and refined is not None and reason.startswith("accepted"):
+            iterations = max(DROP_MIN_ITERATIONS, stats.get("iterations", 0))
             refined, reason = _drop_manoeuvres(route, refined, reason, wind, polar, land, obstacles, settings,
-                                               stats, began)
+                                               stats, began, min(iterations, settings.max_iter))
     except _Rejected as exc:
         reason = str(exc)
     except Exception as exc:  # noqa: BLE001 - any CasADi/IPOPT failure must keep the graph route
@@ -714,22 +729,111 @@ def _without_run(route: Route, runs: list[tuple[int, int]], i: int) -> tuple[np.
     return lat_new, lon_new
 
 
+COLLAPSE_MOVES = 200
+"""Most run moves tried (each sailed exactly, no solve) when dropping all excursions at once."""
+
+
+def _collapsed(
+    best: Route, route: Route, wind: Any, polar: Any, land: LandMask | Literal["globe"] | None,
+    obstacles: Obstacles | None, cfg: _Settings,
+) -> tuple[Route, int, int]:
+    """``best`` with runs moved (:func:`_without_run`) while each move sails faster exactly and stays clear.
+
+    No program is solved. Returns the moved route, sailed exactly, and how many interior runs (a
+    pair of manoeuvres each) and end runs (one each) were moved. ``land`` is tested on a
+    global-land-mask raster round the route when it is ``"globe"``.
+    """
+    clear_land = land
+    if isinstance(land, str):
+        lat, lon = np.asarray(best.lat, dtype=float), _unwrapped(best.lon)
+        pad = 2.0 * cfg.radius_m / M_PER_DEG_LAT
+        clear_land = LandMask.from_globe(float(lat.min() - pad), float(lat.max() + pad), float(lon.min() - 2 * pad),
+                                         float(lon.max() + 2 * pad), margin_m=cfg.margin_m)
+    elif land is not None and cfg.margin_m > land.margin_m:
+        clear_land = dataclasses.replace(land, margin_m=cfg.margin_m)
+
+    def clear(lat: np.ndarray, lon: np.ndarray) -> bool:
+        ends = (lat[:-1], lon[:-1], lat[1:], lon[1:])
+        if clear_land is not None and np.any(clear_land.segments_on_land(*ends)):
+            return False
+        return obstacles is None or not len(obstacles) or not np.any(obstacles.segments_blocked(*ends))
+
+    current, pairs, ends, tries = best, 0, 0, 0
+    while tries < COLLAPSE_MOVES:
+        runs = _tack_runs(current)
+        lengths = np.asarray(current.cumulative_m, dtype=float)
+        moved_one = False
+        for i in sorted(range(len(runs)), key=lambda i: lengths[runs[i][1] + 1] - lengths[runs[i][0]]):
+            if tries >= COLLAPSE_MOVES:
+                break
+            moved = _without_run(current, runs, i)
+            if moved is None:
+                continue
+            tries += 1
+            try:
+                sailed = evaluate_path(*moved, wind, polar, route.time[0], cfg.tack_s, cfg.gybe_s, cfg.piece_m,
+                                       via_index=current.via_index)
+            except (NoRouteError, ValueError):
+                continue
+            if sailed.duration_s < current.duration_s and clear(*moved):
+                interior = runs[i][0] > 0 and runs[i][1] < current.n_waypoints - 2
+                pairs, ends = pairs + interior, ends + (not interior)
+                current, moved_one = sailed, True
+                break
+        if not moved_one:
+            break
+    return current, pairs, ends
+
+
 def _drop_manoeuvres(
     route: Route, refined: Route, reason: str, wind: Any, polar: Any,
     land: LandMask | Literal["globe"] | None, obstacles: Obstacles | None, cfg: _Settings,
-    stats: dict[str, Any], began: float,
+    stats: dict[str, Any], began: float, iterations: int,
 ) -> tuple[Route, str]:
-    """Greedily drop tack/gybe excursions of the accepted refined route, re-solving from the route without each.
+    """Drop tack/gybe excursions of the accepted refined route, re-solving from the route without them.
 
-    Runs of legs on one side are tried shortest first. A candidate is solved only when its moved
-    polyline, sailed exactly, is already faster than the current best (in a steady wind it is, by
-    the manoeuvre times saved); its solution replaces the best only when it is valid (exactly
-    evaluated, clear of land and obstacles) and faster. After each gain the runs are listed
-    again; at most ``MANOEUVRE_SOLVES`` solves, within ``max_wall_time_s``.
+    First all at once (:func:`_collapsed`), then greedily one run at a time, shortest first. A
+    candidate is solved only when its moved polyline, sailed exactly, is already faster than the
+    current best (in a steady wind it is, by the manoeuvre times saved); its solution replaces the
+    best only when it is valid (exactly evaluated, clear of land and obstacles) and faster. After
+    each gain the runs are listed again. At most ``MANOEUVRE_SOLVES`` solves sharing
+    ``iterations`` IPOPT iterations (so the result does not depend on the machine's speed), within
+    ``max_wall_time_s`` of ``began``.
     """
     best, best_reason = refined, reason
     solves = pairs = ends = screened = 0
-    while solves < MANOEUVRE_SOLVES:
+    budget = iterations
+
+    def solve(start: Route, what: str) -> tuple[Route, str] | None:
+        """The program solved from ``start``: its result and reason when accepted and faster than ``best``."""
+        nonlocal solves, budget
+        solves += 1
+        cand_stats: dict[str, Any] = {}
+        remaining = cfg.max_wall_time_s - (_time.perf_counter() - began)
+        try:
+            cand, cand_reason = _refine(route, wind, polar, land, obstacles, dataclasses.replace(
+                cfg, max_iter=budget, max_wall_time_s=remaining, dense_legs=frozenset()), cand_stats, start)
+        except Exception as exc:  # noqa: BLE001 - a failed candidate keeps the current best
+            _LOG.debug("dropping %s failed: %s: %s", what, type(exc).__name__, exc)
+            return None
+        finally:
+            budget -= max(1, cand_stats.get("iterations", budget))
+        if cand is None or not cand_reason.startswith("accepted") or not cand.duration_s < best.duration_s - 1e-3:
+            _LOG.debug("dropping %s: %s", what, cand_reason)
+            return None
+        stats.update({k: v for k, v in cand_stats.items() if k != "attempts"})
+        return cand, cand_reason
+
+    def affordable() -> bool:
+        return (solves < MANOEUVRE_SOLVES and budget > 0
+                and _time.perf_counter() - began < cfg.max_wall_time_s)
+
+    collapsed, moved_pairs, moved_ends = _collapsed(best, route, wind, polar, land, obstacles, cfg)
+    if moved_pairs + moved_ends > 1 and affordable():  # a single move is the greedy loop's first candidate
+        found = solve(collapsed, f"{moved_pairs + moved_ends} runs at once")
+        if found is not None:
+            (best, best_reason), pairs, ends = found, moved_pairs, moved_ends
+    while affordable():
         runs = _tack_runs(best)
         if len(runs) < 2:
             break
@@ -738,8 +842,7 @@ def _drop_manoeuvres(
         gained = False
         for i in order:
             a, b = runs[i]
-            remaining = cfg.max_wall_time_s - (_time.perf_counter() - began)
-            if solves >= MANOEUVRE_SOLVES or remaining <= 0.0:
+            if not affordable():
                 break
             moved = _without_run(best, runs, i)
             if moved is None:
@@ -756,22 +859,12 @@ def _drop_manoeuvres(
                            cand_start.duration_s)
                 screened += 1
                 continue
-            solves += 1
-            cand_stats: dict[str, Any] = {}
-            try:
-                cand, cand_reason = _refine(route, wind, polar, land, obstacles,
-                                            dataclasses.replace(cfg, max_wall_time_s=remaining, dense_legs=frozenset()),
-                                            cand_stats, cand_start)
-            except Exception as exc:  # noqa: BLE001 - a failed candidate keeps the current best
-                _LOG.debug("dropping legs %d..%d failed: %s: %s", a, b, type(exc).__name__, exc)
-                continue
-            if cand is None or not cand_reason.startswith("accepted") or not cand.duration_s < best.duration_s - 1e-3:
-                _LOG.debug("dropping legs %d..%d: %s", a, b, cand_reason)
+            found = solve(cand_start, f"legs {a}..{b}")
+            if found is None:
                 continue
             interior = a > 0 and b < best.n_waypoints - 2
             pairs, ends = pairs + interior, ends + (not interior)
-            best, best_reason = cand, cand_reason
-            stats.update({k: v for k, v in cand_stats.items() if k != "attempts"})
+            best, best_reason = found
             gained = True
             break
         if not gained:
