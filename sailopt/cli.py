@@ -10,8 +10,10 @@ import argparse
 import dataclasses
 import json
 import logging
+import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,7 +23,7 @@ import numpy as np
 from sailopt import __version__
 from sailopt.errors import SailoptError
 from sailopt.fileio import atomic_path
-from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_NODES, DEFAULT_TACK_TIME_S
+from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_NODES, DEFAULT_TACK_TIME_S, MAX_NODES
 from sailopt.timeutil import format_utc, parse_utc
 from sailopt.units import ms_to_kn
 
@@ -41,6 +43,7 @@ SAMPLE_MISSION_GOAL = (45.38, -4.85)
 """The default mission: a 17.7 km passage in the middle of the Bay of Biscay, short enough to
 simulate at 20 Hz in seconds."""
 
+_FORECAST_SUFFIXES = (".grb", ".grb2", ".grib", ".grib2", ".nc", ".nc4", ".netcdf")
 _GRIB_MAGIC = b"GRIB"
 _NETCDF_MAGICS = (b"CDF\x01", b"CDF\x02", b"CDF\x05", b"\x89HDF")
 
@@ -53,28 +56,52 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
     parser = _build_parser()
     args = parser.parse_args(argv)
+    quiet = getattr(args, "quiet", False) and not args.verbose
     logging.basicConfig(
-        level=logging.DEBUG if args.verbose else logging.WARNING,
+        level=logging.DEBUG if args.verbose else logging.ERROR if quiet else logging.WARNING,
         format="sailopt: %(levelname)s: %(message)s",
     )
+    if quiet:
+        warnings.simplefilter("ignore")
     try:
-        return args.handler(args)
+        code = args.handler(args)
+        sys.stdout.flush()  # a reader that went away is found here, not at interpreter exit
+        return code
     except SailoptError as error:
         print(f"sailopt: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("sailopt: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (``sailopt info ... | head -1``): no traceback, and none at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line: what is wrong, and where the usage is."""
+
+    def error(self, message: str) -> Any:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="sailopt",
         description="Routing and course control of autonomous sailboats.",
     )
     parser.add_argument("--version", action="version", version=f"sailopt {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages to stderr")
+    common = _Parser(add_help=False)
+    common.add_argument("--quiet", action="store_true", help="no progress and no warnings on stderr (errors only)")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    add_parser = commands.add_parser
+
+    def command(name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        return add_parser(name, parents=[common], **kwargs)
+
+    commands.add_parser = command  # type: ignore[method-assign]
 
     info = commands.add_parser(
         "info",
@@ -82,7 +109,7 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Describe a forecast (GRIB 1/2, netCDF, or several one-step files) or a polar table.",
     )
     info.add_argument("files", nargs="+", metavar="FILE", help="forecast file(s) or directory, or one polar file")
-    info.add_argument("--tws", type=float, default=12.0, metavar="KN", help="true wind speed for beat/run angles of a polar (knots, default 12)")
+    info.add_argument("--tws", type=_speed, default=12.0, metavar="KN", help="true wind speed for beat/run angles of a polar (knots, default 12)")
     info.add_argument("--boat", metavar="KEY", help="record to pick from an ORC JSON file (sail number, type or name)")
     info.add_argument("--json", action="store_true", help="print one JSON object")
     info.set_defaults(handler=_cmd_info)
@@ -108,8 +135,8 @@ def _build_parser() -> argparse.ArgumentParser:
     polar.add_argument("--from-model", action="store_true", help="generate the polar from the 3-DOF boat model (steady states, best sail)")
     polar.add_argument("--params", type=Path, metavar="FILE", help="boat parameters (.toml/.json) for --from-model (default: the shipped robotic sailboat)")
     polar.add_argument("--out", type=Path, metavar="POL", help="write the polar as an OpenCPN table")
-    polar.add_argument("--tws", type=float, metavar="KN", help="true wind speed (knots)")
-    polar.add_argument("--twa", type=float, metavar="DEG", help="true wind angle (degrees, either tack)")
+    polar.add_argument("--tws", type=_speed, metavar="KN", help="true wind speed (knots)")
+    polar.add_argument("--twa", type=_finite, metavar="DEG", help="true wind angle (degrees, either tack)")
     polar.add_argument("--plot", type=Path, metavar="PNG", help="write the polar diagram (no-go zones shaded)")
     polar.add_argument("--json", action="store_true", help="print one JSON object")
     polar.set_defaults(handler=_cmd_polar)
@@ -129,18 +156,17 @@ def _build_parser() -> argparse.ArgumentParser:
     route.add_argument("--goal", type=_lat_lon, metavar="LAT,LON", help="goal position")
     route.add_argument("--via", type=_lat_lon, action="append", default=[], metavar="LAT,LON", help="via point (repeat, in order)")
     route.add_argument("--depart", type=_utc_time, metavar="ISO8601", help="departure time, UTC (default: the forecast's first time)")
-    route.add_argument("--tack-time", type=float, default=DEFAULT_TACK_TIME_S, metavar="S", help=f"time lost per tack, s (default {DEFAULT_TACK_TIME_S:g})")
-    route.add_argument("--gybe-time", type=float, default=DEFAULT_GYBE_TIME_S, metavar="S", help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
+    route.add_argument("--tack-time", type=_non_negative, default=DEFAULT_TACK_TIME_S, metavar="S", help=f"time lost per tack, s (default {DEFAULT_TACK_TIME_S:g})")
+    route.add_argument("--gybe-time", type=_non_negative, default=DEFAULT_GYBE_TIME_S, metavar="S", help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
     route.add_argument("--obstacles", type=Path, metavar="FILE.geojson", help="obstacles: Points with radius_m (circles), LineStrings, Polygons")
-    route.add_argument("--land-margin", type=float, default=0.0, metavar="M", help="safety margin from land, m (default 0)")
-    route.add_argument("--nodes", type=int, default=DEFAULT_NODES, metavar="N",
+    route.add_argument("--land-margin", type=_non_negative, default=0.0, metavar="M", help="safety margin from land, m (default 0)")
+    route.add_argument("--nodes", type=_nodes, default=DEFAULT_NODES, metavar="N",
                        help=f"nodes of the coarse roadmap round the legs; the finer corridor roadmaps follow from it "
                             f"(default {DEFAULT_NODES})")
-    route.add_argument("--seed", type=int, default=0, metavar="N", help="sampler seed (default 0)")
+    route.add_argument("--seed", type=_seed, default=0, metavar="N", help="sampler seed (default 0)")
     route.add_argument("--out", type=Path, action="append", default=[], metavar="PATH", help="write the route: .gpx, .geojson or .csv (repeatable)")
     route.add_argument("--plot", type=Path, metavar="PNG", help="draw the route map")
     route.add_argument("--no-refine", action="store_true", help="skip the continuous refinement of the graph route")
-    route.add_argument("--quiet", action="store_true", help="no progress on stderr")
     route.add_argument("--json", action="store_true", help="print one JSON object")
     route.set_defaults(handler=_cmd_route)
 
@@ -163,11 +189,11 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--every", required=True, metavar="DURATION", help="departure spacing: 6h, 90min, PT6H, P1DT12H ...")
     sweep.add_argument("--members", nargs="+", type=Path, default=[], metavar="FILE", help="further ensemble members (one forecast file each, same grid)")
     sweep.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler, e.g. tcp://127.0.0.1:8786")
-    sweep.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: the number of CPUs)")
-    sweep.add_argument("--tack-time", type=float, default=DEFAULT_TACK_TIME_S, metavar="S", help=f"time lost per tack, s (default {DEFAULT_TACK_TIME_S:g})")
-    sweep.add_argument("--gybe-time", type=float, default=DEFAULT_GYBE_TIME_S, metavar="S", help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
-    sweep.add_argument("--nodes", type=int, default=DEFAULT_NODES, metavar="N", help=f"roadmap nodes (default {DEFAULT_NODES})")
-    sweep.add_argument("--seed", type=int, default=0, metavar="N", help="sampler seed (default 0)")
+    sweep.add_argument("--workers", type=_positive_int, metavar="N", help="local worker processes (default: the number of CPUs)")
+    sweep.add_argument("--tack-time", type=_non_negative, default=DEFAULT_TACK_TIME_S, metavar="S", help=f"time lost per tack, s (default {DEFAULT_TACK_TIME_S:g})")
+    sweep.add_argument("--gybe-time", type=_non_negative, default=DEFAULT_GYBE_TIME_S, metavar="S", help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
+    sweep.add_argument("--nodes", type=_nodes, default=DEFAULT_NODES, metavar="N", help=f"roadmap nodes (default {DEFAULT_NODES})")
+    sweep.add_argument("--seed", type=_seed, default=0, metavar="N", help="sampler seed (default 0)")
     sweep.add_argument("--no-refine", action="store_true", help="skip the continuous refinement of each route")
     sweep.add_argument("--out", type=Path, metavar="FILE", help="the table of runs: .csv or .nc")
     sweep.add_argument("--plot", type=Path, metavar="PNG", help="ETA against departure time")
@@ -185,12 +211,12 @@ def _build_parser() -> argparse.ArgumentParser:
         ),
     )
     simulate.add_argument("--scenario", required=True, choices=["steady", "fig6", "fig7"], help="scenario to run")
-    simulate.add_argument("--wind-speed", type=float, default=4.0, metavar="MS", help="true wind speed (m/s, default 4)")
-    simulate.add_argument("--twa", type=float, default=60.0, metavar="DEG", help="true wind angle for 'steady' (degrees, + = wind over starboard; default 60)")
+    simulate.add_argument("--wind-speed", type=_speed, default=4.0, metavar="MS", help="true wind speed (m/s, default 4)")
+    simulate.add_argument("--twa", type=_finite, default=60.0, metavar="DEG", help="true wind angle for 'steady' (degrees, + = wind over starboard; default 60)")
     simulate.add_argument("--params", type=Path, metavar="FILE", help="boat parameters (.toml/.json; default: the shipped robotic sailboat)")
     simulate.add_argument("--controller", default="all", choices=["course", "heading", "switching", "all"], help="controller of fig6/fig7 (default all: the scenario's set)")
-    simulate.add_argument("--wind-from", type=float, default=270.0, metavar="DEG", help="true wind direction, from (degrees, default 270: the paper's westerly)")
-    simulate.add_argument("--waypoint-bearing", type=float, default=None, metavar="DEG", help="compass bearing of the waypoint (default 345: a close reach in the westerly)")
+    simulate.add_argument("--wind-from", type=_finite, default=270.0, metavar="DEG", help="true wind direction, from (degrees, default 270: the paper's westerly)")
+    simulate.add_argument("--waypoint-bearing", type=_finite, default=None, metavar="DEG", help="compass bearing of the waypoint (default 345: a close reach in the westerly)")
     simulate.add_argument("--distance", type=float, default=5000.0, metavar="M", help="waypoint distance (m, default 5000)")
     simulate.add_argument("--noise", type=float, default=None, metavar="SIGMA", help="velocity noise sigma (m/s; default 0 for fig6, 0.02 for fig7)")
     simulate.add_argument("--vcrit", type=float, default=None, metavar="MS", help="override V_crit of the controller(s) (m/s; 'inf' = heading control)")
@@ -199,7 +225,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="controller gains (.toml/.json) over the closed-loop defaults (PIPELINE_GAINS: tau_blend = 5 s; "
         "0 = the paper's blend); j33, sigma_r, dt and v_crit always come from the boat and the scenario",
     )
-    simulate.add_argument("--seed", type=int, default=0, metavar="N", help="sensor noise seed (default 0)")
+    simulate.add_argument("--seed", type=_seed, default=0, metavar="N", help="sensor noise seed (default 0)")
     simulate.add_argument("--plot", type=Path, metavar="PNG", help="trajectories (Fig. 6) and course/heading/rudder time series (Fig. 7)")
     simulate.add_argument("--log", type=Path, metavar="CSV", help="control log replayable by the exported C demo (one file per controller: NAME-CONTROLLER.csv when several)")
     simulate.add_argument("--json", action="store_true", help="print one JSON object")
@@ -225,8 +251,8 @@ def _build_parser() -> argparse.ArgumentParser:
         help="controller gains (.toml/.json) over the closed-loop defaults (PIPELINE_GAINS); "
         "j33, sigma_r, dt and v_crit always come from the boat and the mission",
     )
-    mission.add_argument("--nodes", type=int, default=1000, metavar="N", help="roadmap nodes (default 1000)")
-    mission.add_argument("--seed", type=int, default=0, metavar="N", help="roadmap seed (default 0)")
+    mission.add_argument("--nodes", type=_nodes, default=1000, metavar="N", help="roadmap nodes (default 1000)")
+    mission.add_argument("--seed", type=_seed, default=0, metavar="N", help="roadmap seed (default 0)")
     mission.add_argument("--out", type=Path, metavar="DIR", help="write route.gpx, track.gpx (sailed), control_log.csv and plots here")
     mission.add_argument("--json", action="store_true", help="print one JSON object")
     mission.set_defaults(handler=_cmd_mission)
@@ -256,9 +282,52 @@ def _lat_lon(text: str) -> tuple[float, float]:
         lat, lon = (float(part) for part in parts)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected LAT,LON in decimal degrees, got {text!r}") from None
-    if not (np.isfinite(lat) and np.isfinite(lon)) or not -90.0 <= lat <= 90.0:
-        raise argparse.ArgumentTypeError(f"latitude must be within -90..90 and both finite, got {text!r}")
+    if not (np.isfinite(lat) and np.isfinite(lon)) or not -90.0 <= lat <= 90.0 or not -180.0 <= lon <= 360.0:
+        raise argparse.ArgumentTypeError(f"expected latitude within -90..90 and longitude within -180..360, got {text!r}")
     return lat, lon
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not np.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    value = _finite(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
+    return value
+
+
+_speed = _non_negative
+
+
+def _whole(text: str, low: int, high: int | None = None) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < low or (high is not None and value > high):
+        bound = f"from {low} to {high}" if high is not None else f">= {low}"
+        raise argparse.ArgumentTypeError(f"expected a whole number {bound}, got {text!r}")
+    return value
+
+
+def _nodes(text: str) -> int:
+    return _whole(text, 10, MAX_NODES)
+
+
+def _seed(text: str) -> int:
+    return _whole(text, 0)
+
+
+def _positive_int(text: str) -> int:
+    return _whole(text, 1)
 
 
 def _utc_time(text: str) -> np.datetime64:
@@ -379,8 +448,6 @@ def _cmd_polar(args: argparse.Namespace) -> int:
         raise UsageError("give both --tws and --twa, or neither")
     if args.tws is None and args.plot is None and args.out is None:
         raise UsageError("nothing to do: give --tws KN --twa DEG, --plot PNG and/or --out POL")
-    if args.tws is not None and not (np.isfinite(args.tws) and args.tws >= 0 and np.isfinite(args.twa)):
-        raise UsageError("--tws must be a finite speed >= 0 and --twa a finite angle")
     if args.from_model and (args.file is not None or args.boat is not None):
         raise UsageError("--from-model generates the polar: give --params FILE, not a polar FILE or --boat")
     if args.params is not None and not args.from_model:
@@ -427,14 +494,10 @@ def _cmd_polar(args: argparse.Namespace) -> int:
 def _cmd_route(args: argparse.Namespace) -> int:
     from sailopt.boat import robotic_sailboat_polar
     from sailopt.routing.export import write_route
-    from sailopt.routing.planner import plan_route
+    from sailopt.routing.passage import check_points
+    from sailopt.routing.planner import departure_seconds, plan_route
     from sailopt.weather import open_forecast
 
-    for name, value in (("--tack-time", args.tack_time), ("--gybe-time", args.gybe_time), ("--land-margin", args.land_margin)):
-        if not (np.isfinite(value) and value >= 0):
-            raise UsageError(f"{name} must be a finite number >= 0")
-    if args.nodes < 10:
-        raise UsageError("--nodes must be at least 10")
     for path in [*args.out, *([args.plot] if args.plot else [])]:
         _check_writable(path)
     for path in args.out:
@@ -448,17 +511,19 @@ def _cmd_route(args: argparse.Namespace) -> int:
         start, goal = args.start or SAMPLE_START, args.goal or SAMPLE_GOAL
     else:
         start, goal = args.start, args.goal
+    points = [start, *args.via, goal]
+    check_points(points)
     obstacles = None
     if args.obstacles is not None:
         from sailopt.routing.obstacles import load_obstacles_geojson
 
         obstacles = load_obstacles_geojson(args.obstacles)
+    polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
     progress = _Progress(enabled=not args.quiet)
     progress.say("opening the forecast")
     wind = open_forecast(gribs)
-    polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
     depart = args.depart if args.depart is not None else wind.time[0]
-    points = [start, *args.via, goal]
+    departure_seconds(wind, depart)
     progress.say(f"building the roadmaps ({args.nodes} coarse nodes, then corridors round the best route)")
     plan = plan_route(
         wind,
@@ -526,21 +591,18 @@ def _cmd_route(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from sailopt.routing.passage import check_points
     from sailopt.sweep import parse_duration, plot_sweep, run_sweep
 
     every = parse_duration(args.every)
-    for name, value in (("--tack-time", args.tack_time), ("--gybe-time", args.gybe_time)):
-        if not (np.isfinite(value) and value >= 0):
-            raise UsageError(f"{name} must be a finite number >= 0")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError("--workers must be at least 1")
+    check_points([args.start, *args.via, args.goal])
     if args.out is not None and args.out.suffix.lower() not in (".csv", ".nc"):
         raise UsageError(f"cannot tell the format of {args.out}: use .csv or .nc")
     for path in (args.out, args.plot):
         if path is not None:
             _check_writable(path)
     polar = _load_polar(args.polar, None)
-    progress = _Progress(enabled=True)
+    progress = _Progress(enabled=not args.quiet)
     result = run_sweep(
         args.grib,
         polar,
@@ -585,12 +647,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    if not (np.isfinite(args.wind_speed) and args.wind_speed >= 0):
-        raise UsageError("--wind-speed must be a finite speed >= 0 (m/s)")
     if args.scenario != "steady":
         return _simulate_figure(args)
-    if not np.isfinite(args.twa):
-        raise UsageError("--twa must be a finite angle (degrees)")
+    if not args.wind_speed > 0:
+        raise UsageError("--wind-speed must be above 0 for the steady scenario: a boat in no wind has no steady state")
     from sailopt.sim import steady_state
 
     state = steady_state(_load_boat_params(args.params), args.wind_speed, args.twa)
@@ -694,10 +754,9 @@ def _write_scenario_logs(result: Any, path: Path) -> list[str]:
 def _cmd_mission(args: argparse.Namespace) -> int:
     from sailopt.boat import robotic_sailboat_polar
     from sailopt.pipeline import run_mission
+    from sailopt.routing.passage import check_points
     from sailopt.weather import open_forecast
 
-    if args.nodes < 10:
-        raise UsageError("--nodes must be at least 10")
     gribs = args.grib or [_default_sample()]
     if args.start is None or args.goal is None:
         if args.grib is not None:
@@ -705,12 +764,13 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         start, goal = args.start or SAMPLE_MISSION_START, args.goal or SAMPLE_MISSION_GOAL
     else:
         start, goal = args.start, args.goal
+    check_points([start, goal])
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a folder")
-    progress = _Progress(enabled=not args.json)
+    polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
+    progress = _Progress(enabled=not (args.json or args.quiet))
     progress.say("opening the forecast")
     wind = open_forecast(gribs)
-    polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
     progress.say("planning the route, then sailing it")
     result = run_mission(
         wind,
@@ -765,7 +825,7 @@ def _cmd_export_controller(args: argparse.Namespace) -> int:
 
 def _is_polar_file(path: Path) -> bool:
     """True when ``path`` is a regular text file, neither GRIB nor netCDF (binary goes to the forecast reader)."""
-    if not path.is_file():
+    if not path.is_file() or path.suffix.lower() in _FORECAST_SUFFIXES:
         return False
     with path.open("rb") as stream:
         head = stream.read(4096)

@@ -9,6 +9,10 @@ class SailoptError(Exception):
     """Root of all sailopt errors; the CLI turns it into one line on stderr and exit code 2."""
 
 
+class ArgumentError(SailoptError, ValueError):
+    """An argument is malformed or out of range; the message names it as the caller wrote it."""
+
+
 class WeatherDataError(SailoptError, ValueError):
     """A forecast file is missing, unreadable, corrupt, incomplete or inconsistent."""
 

@@ -14,3 +14,9 @@ DEFAULT_GYBE_TIME_S = 40.0
 
 DEFAULT_NODES = 3000
 """Roadmap nodes sampled by default (the route points come on top)."""
+
+MAX_NODES = 30000
+"""Most roadmap nodes accepted. Every stage's links per node grow with the nodes (see
+``sailopt.routing.passage``), so memory and time grow as their square: 30000 nodes on the
+shipped sample took 7.5 min and 2.2 GB (10.8 million directed edges), measured with
+``sailopt route --nodes 30000 --no-refine``."""

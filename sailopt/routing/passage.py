@@ -34,12 +34,19 @@ from typing import Any
 
 import numpy as np
 
-from sailopt.errors import NoRouteError
-from sailopt.routing.defaults import DEFAULT_NODES
+from sailopt.errors import ArgumentError, NoRouteError
+from sailopt.routing.defaults import DEFAULT_NODES, MAX_NODES
 from sailopt.routing.land import LandMask
 from sailopt.routing.obstacles import Obstacles
 from sailopt.routing.region import corridor_region, passage_region
-from sailopt.routing.roadmap import Roadmap, build_roadmap, default_max_edge_m, point_labels, region_bounds
+from sailopt.routing.roadmap import (
+    InvalidPointError,
+    Roadmap,
+    build_roadmap,
+    default_max_edge_m,
+    point_labels,
+    region_bounds,
+)
 from sailopt.routing.route import Route
 from sailopt.routing.search import fastest_route
 
@@ -159,6 +166,36 @@ class CoarseRoadmap:
     seconds: float
 
 
+MIN_LEG_M = 1.0
+"""Shortest distance between consecutive route points (start, via points, goal), m."""
+
+
+def check_points(points: Sequence[tuple[float, float]]) -> np.ndarray:
+    """The route points as an ``(n, 2)`` array of (lat, lon) degrees, checked.
+
+    Raises
+    ------
+    InvalidPointError
+        Fewer than two points, a point that is not a finite (lat, lon) pair with ``|lat| <= 90``,
+        or two consecutive points closer than :data:`MIN_LEG_M`.
+    """
+    try:
+        pts = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidPointError(f"route points must be (lat, lon) pairs in degrees, got {points!r}") from None
+    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2:
+        raise InvalidPointError(f"a route needs a start and a goal as (lat, lon) pairs, got {len(pts)} value(s)")
+    labels = ["the start", *(f"via point {k}" for k in range(1, len(pts) - 1)), "the goal"]
+    for label, (lat, lon) in zip(labels, pts):
+        if not (np.isfinite(lat) and np.isfinite(lon) and abs(lat) <= 90.0):
+            raise InvalidPointError(f"{label} ({lat:g}, {lon:g}) is not a position: latitude within -90..90, both finite")
+    legs = _leg_lengths(pts)
+    for k in np.flatnonzero(legs < MIN_LEG_M):
+        raise InvalidPointError(f"{labels[k + 1]} is the same position as {labels[k]}: "
+                                f"consecutive route points must be at least {MIN_LEG_M:g} m apart")
+    return pts
+
+
 def coarse_roadmap(
     wind: Any,
     points: Sequence[tuple[float, float]],
@@ -177,10 +214,12 @@ def coarse_roadmap(
     ``land`` is a :class:`LandMask`, ``"globe"`` (global-land-mask over the region) or None;
     ``time`` the forecast time the route points are checked at.
     """
-    if int(nodes) != nodes or nodes < 1:
-        raise ValueError(f"nodes must be an integer >= 1, got {nodes!r}")
+    if isinstance(nodes, bool) or int(nodes) != nodes or not 1 <= nodes <= MAX_NODES:
+        raise ArgumentError(f"nodes must be a whole number from 1 to {MAX_NODES}, got {nodes!r}")
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise ArgumentError(f"seed must be a whole number >= 0, got {seed!r}")
     t0 = _time.perf_counter()
-    pts = np.asarray(points, dtype=float)
+    pts = check_points(points)
     region = passage_region(pts[:, 0], pts[:, 1], detour, MIN_SLACK_M)
     # the density follows ``nodes``; the radius follows the passage (the same for any nodes >= 1200)
     spacing = math.sqrt(region.area_m2(np.random.default_rng(seed)) / nodes)
@@ -271,8 +310,11 @@ def route_passage(
 
     Raises
     ------
+    sailopt.errors.ArgumentError
+        ``nodes`` not from 1 to :data:`~sailopt.routing.defaults.MAX_NODES`, or a negative ``seed``.
     sailopt.routing.roadmap.InvalidPointError
-        A route point is on land, inside an obstacle or outside the forecast area.
+        A route point is not a position, is on land, inside an obstacle or outside the forecast
+        area, or is the same as the point before it.
     NoRouteError
         No route exists, even with the largest detour of :data:`DETOURS`.
     """

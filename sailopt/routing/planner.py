@@ -50,6 +50,24 @@ class RoutePlan:
     timings_s: dict[str, float]
 
 
+def departure_seconds(wind: Any, depart: Any) -> float:
+    """``depart`` in seconds since 1970, checked to fall within the forecast (before its last time).
+
+    Raises
+    ------
+    OutOfDomainError
+        The departure is outside the forecast's time span.
+    """
+    start_s = epoch_seconds(depart)
+    first, last = (float(t) for t in wind.time[[0, -1]].astype("datetime64[ns]").astype(np.int64) / 1e9)
+    if not first <= start_s < last:
+        raise OutOfDomainError(
+            f"departure {format_utc(np.datetime64(int(start_s), 's'))} is outside the forecast "
+            f"({format_utc(wind.time[0])} .. {format_utc(wind.time[-1])})"
+        )
+    return start_s
+
+
 def plan_route(
     wind: Any,
     polar: Any,
@@ -103,19 +121,16 @@ def plan_route(
     ------
     OutOfDomainError
         The departure is outside the forecast's time span.
+    sailopt.errors.ArgumentError
+        ``nodes`` not from 1 to :data:`~sailopt.routing.defaults.MAX_NODES`, or a negative ``seed``.
     sailopt.routing.roadmap.InvalidPointError
-        A route point is on land, inside an obstacle or outside the forecast area.
+        A route point is not a position, is on land, inside an obstacle or outside the forecast
+        area, or is the same as the point before it.
     NoRouteError
         No route exists (goal cut off even with the largest detour of
         :data:`~sailopt.routing.passage.DETOURS`, too little wind, forecast too short).
     """
-    start_s = epoch_seconds(depart)
-    first, last = (float(t) for t in wind.time[[0, -1]].astype("datetime64[ns]").astype(np.int64) / 1e9)
-    if not first <= start_s < last:
-        raise OutOfDomainError(
-            f"departure {format_utc(np.datetime64(int(start_s), 's'))} is outside the forecast "
-            f"({format_utc(wind.time[0])} .. {format_utc(wind.time[-1])})"
-        )
+    start_s = departure_seconds(wind, depart)
     t0 = _time.perf_counter()
     passage = route_passage(wind, polar, points, start_s, nodes=nodes, seed=seed, obstacles=obstacles,
                             land_margin_m=land_margin_m, tack_time_s=tack_time_s, gybe_time_s=gybe_time_s,
