@@ -22,7 +22,7 @@ import numpy as np
 
 from sailopt import __version__
 from sailopt.errors import SailoptError
-from sailopt.fileio import atomic_path
+from sailopt.fileio import OutputGroup
 from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_NODES, DEFAULT_TACK_TIME_S, MAX_NODES
 from sailopt.timeutil import format_utc, parse_utc
 from sailopt.units import ms_to_kn
@@ -96,14 +96,12 @@ def _build_parser() -> argparse.ArgumentParser:
     common = _Parser(add_help=False)
     common.add_argument("--quiet", action="store_true", help="no progress and no warnings on stderr (errors only)")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    add_parser = commands.add_parser
 
     def command(name: str, **kwargs: Any) -> argparse.ArgumentParser:
-        return add_parser(name, parents=[common], **kwargs)
+        """A sub-command with the options every command has."""
+        return commands.add_parser(name, parents=[common], **kwargs)
 
-    commands.add_parser = command  # type: ignore[method-assign]
-
-    info = commands.add_parser(
+    info = command(
         "info",
         help="describe a forecast (GRIB/netCDF) or a boat polar",
         description="Describe a forecast (GRIB 1/2, netCDF, or several one-step files) or a polar table.",
@@ -114,7 +112,7 @@ def _build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true", help="print one JSON object")
     info.set_defaults(handler=_cmd_info)
 
-    wind = commands.add_parser(
+    wind = command(
         "wind",
         help="sample the 10 m wind of a forecast at a point and time",
         description="Sample the 10 m wind (bilinear in space, linear in time).",
@@ -125,7 +123,7 @@ def _build_parser() -> argparse.ArgumentParser:
     wind.add_argument("--json", action="store_true", help="print one JSON object")
     wind.set_defaults(handler=_cmd_wind)
 
-    polar = commands.add_parser(
+    polar = command(
         "polar",
         help="boat speed from a polar table, or its diagram",
         description="Boat speed at a true wind speed and angle, and/or the polar diagram as an image.",
@@ -141,7 +139,7 @@ def _build_parser() -> argparse.ArgumentParser:
     polar.add_argument("--json", action="store_true", help="print one JSON object")
     polar.set_defaults(handler=_cmd_polar)
 
-    route = commands.add_parser(
+    route = command(
         "route",
         help="least-time route from a forecast and a polar (PRM roadmap + adjusted Dijkstra)",
         description=(
@@ -170,7 +168,7 @@ def _build_parser() -> argparse.ArgumentParser:
     route.add_argument("--json", action="store_true", help="print one JSON object")
     route.set_defaults(handler=_cmd_route)
 
-    sweep = commands.add_parser(
+    sweep = command(
         "sweep",
         help="route every departure time and ensemble member in parallel on dask.distributed",
         description=(
@@ -200,7 +198,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--json", action="store_true", help="print one JSON object")
     sweep.set_defaults(handler=_cmd_sweep)
 
-    simulate = commands.add_parser(
+    simulate = command(
         "simulate",
         help="run a scenario of the 3-DOF boat simulator",
         description=(
@@ -231,7 +229,7 @@ def _build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--json", action="store_true", help="print one JSON object")
     simulate.set_defaults(handler=_cmd_simulate)
 
-    mission = commands.add_parser(
+    mission = command(
         "mission",
         help="route on a forecast, then sail it: local planner + compiled controller + 3-DOF boat",
         description=(
@@ -257,7 +255,7 @@ def _build_parser() -> argparse.ArgumentParser:
     mission.add_argument("--json", action="store_true", help="print one JSON object")
     mission.set_defaults(handler=_cmd_mission)
 
-    export = commands.add_parser(
+    export = command(
         "export-controller",
         help="write the course controller as standalone C with a Makefile and a CSV demo",
         description=(
@@ -452,6 +450,9 @@ def _cmd_polar(args: argparse.Namespace) -> int:
         raise UsageError("--from-model generates the polar: give --params FILE, not a polar FILE or --boat")
     if args.params is not None and not args.from_model:
         raise UsageError("--params is only used with --from-model")
+    if args.out is not None:
+        _check_output(args.out, (".pol", ".txt", ".csv"))
+    _check_plot(args.plot)
     if args.from_model:
         from sailopt.sim.polar_from_model import polar_from_model
 
@@ -463,22 +464,22 @@ def _cmd_polar(args: argparse.Namespace) -> int:
     else:
         polar = _load_polar(Path(args.file), args.boat)
     report: dict[str, Any] = {"name": polar.name}
-    if args.out is not None:
-        from sailopt.boat import write_opencpn
-
-        try:
-            report["out"] = str(write_opencpn(polar, args.out))
-        except OSError as error:
-            raise UsageError(f"cannot write {args.out}: {error.strerror or error}") from None
     if args.tws is not None:
         report.update(tws_kn=args.tws, twa_deg=args.twa, speed_kn=float(polar.speed_kn(args.tws, args.twa)))
-    if args.plot is not None:
-        from sailopt.plotting import plot_polar
+    try:
+        with OutputGroup() as outputs:
+            if args.out is not None:
+                from sailopt.boat import write_opencpn
 
-        try:
-            report["plot"] = str(plot_polar(polar, args.plot))
-        except OSError as error:
-            raise UsageError(f"cannot write {args.plot}: {error.strerror or error}") from None
+                write_opencpn(polar, outputs.path(args.out))
+                report["out"] = str(args.out)
+            if args.plot is not None:
+                from sailopt.plotting import plot_polar
+
+                plot_polar(polar, outputs.path(args.plot))
+                report["plot"] = str(args.plot)
+    except OSError as error:
+        raise UsageError(f"cannot write {error.filename or args.out or args.plot}: {error.strerror or error}") from None
     if args.json:
         _print_json(report)
     else:
@@ -498,11 +499,9 @@ def _cmd_route(args: argparse.Namespace) -> int:
     from sailopt.routing.planner import departure_seconds, plan_route
     from sailopt.weather import open_forecast
 
-    for path in [*args.out, *([args.plot] if args.plot else [])]:
-        _check_writable(path)
     for path in args.out:
-        if path.suffix.lower() not in (".gpx", ".geojson", ".json", ".csv"):
-            raise UsageError(f"cannot tell the format of {path}: use .gpx, .geojson or .csv")
+        _check_output(path, ROUTE_FORMATS)
+    _check_plot(args.plot)
     gribs = args.grib or [_default_sample()]
     uses_sample = args.grib is None
     if args.start is None or args.goal is None:
@@ -540,11 +539,14 @@ def _cmd_route(args: argparse.Namespace) -> int:
         progress=progress.stage,
     )
     route = plan.route
-    written = [str(write_route(route, path)) for path in args.out]
-    if args.plot is not None:
-        from sailopt.plotting_route import plot_route_map
+    with OutputGroup() as outputs:
+        for path in args.out:
+            write_route(route, outputs.path(path))
+        if args.plot is not None:
+            from sailopt.plotting_route import plot_route_map
 
-        written.append(str(plot_route_map(route, args.plot, wind=wind, graph=plan.roadmap.graph)))
+            plot_route_map(route, outputs.path(args.plot), wind=wind, graph=plan.roadmap.graph)
+    written = [str(path) for path in outputs.targets]
     progress.done()
     summary = route.to_dict()
     stats = plan.roadmap.stats
@@ -596,11 +598,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     every = parse_duration(args.every)
     check_points([args.start, *args.via, args.goal])
-    if args.out is not None and args.out.suffix.lower() not in (".csv", ".nc"):
-        raise UsageError(f"cannot tell the format of {args.out}: use .csv or .nc")
-    for path in (args.out, args.plot):
-        if path is not None:
-            _check_writable(path)
+    if args.out is not None:
+        _check_output(args.out, (".csv", ".nc"))
+    _check_plot(args.plot)
     polar = _load_polar(args.polar, None)
     progress = _Progress(enabled=not args.quiet)
     result = run_sweep(
@@ -620,11 +620,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=lambda done, total: progress.stage("routes", done, total),
     )
-    files = []
-    if args.out is not None:
-        files.append(str(result.write(args.out)))
-    if args.plot is not None:
-        files.append(str(plot_sweep(result, args.plot)))
+    with OutputGroup() as outputs:
+        if args.out is not None:
+            result.write(outputs.path(args.out))
+        if args.plot is not None:
+            plot_sweep(result, outputs.path(args.plot))
+    files = [str(path) for path in outputs.targets]
     progress.done()
     report = result.to_dict()
     report["files"] = files
@@ -688,9 +689,9 @@ def _simulate_figure(args: argparse.Namespace) -> int:
         raise UsageError("--distance must be a finite distance > 0 (m)")
     if args.noise is not None and not (np.isfinite(args.noise) and args.noise >= 0):
         raise UsageError("--noise must be a finite sigma >= 0 (m/s)")
-    for path in (args.plot, args.log):
-        if path is not None:
-            _check_writable(path)
+    if args.log is not None:
+        _check_output(args.log, (".csv",))
+    _check_plot(args.plot)
     result = run_scenario(
         args.scenario,
         (args.controller,),
@@ -704,11 +705,12 @@ def _simulate_figure(args: argparse.Namespace) -> int:
         params=_load_boat_params(args.params),
         gains=_load_closed_loop_gains(args.gains),
     )
-    files = []
-    if args.log is not None:
-        files += _write_scenario_logs(result, args.log)
-    if args.plot is not None:
-        files.append(str(plot_scenario(result, args.plot)))
+    with OutputGroup() as outputs:
+        if args.log is not None:
+            _write_scenario_logs(result, args.log, outputs)
+        if args.plot is not None:
+            plot_scenario(result, outputs.path(args.plot))
+    files = [str(path) for path in outputs.targets]
     report = result.to_dict()
     report["files"] = files
     if args.json:
@@ -727,7 +729,7 @@ def _simulate_figure(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_scenario_logs(result: Any, path: Path) -> list[str]:
+def _write_scenario_logs(result: Any, path: Path, outputs: OutputGroup) -> None:
     """One control log per controller, with exactly the exported demo's input columns and delta_r.
 
     Beside each log, ``<log>.gains.toml`` holds the gains the run used, for
@@ -735,20 +737,14 @@ def _write_scenario_logs(result: Any, path: Path) -> list[str]:
     """
     from sailopt.control import CSV_LOG_COLUMNS, write_control_log
 
-    written = []
     for name, run in result.runs.items():
         ds = run.dataset
         columns = {"t": ds["control_time"].values}
         columns.update({key: ds[f"log_{key}"].values for key in CSV_LOG_COLUMNS if key != "t"})
         rows = [dict(zip(columns, values, strict=True)) for values in zip(*columns.values(), strict=True)]
         target = path if len(result.runs) == 1 else path.with_name(f"{path.stem}-{name}{path.suffix}")
-        with atomic_path(target) as tmp:
-            write_control_log(tmp, rows)
-        gains = target.with_name(f"{target.stem}.gains.toml")
-        with atomic_path(gains) as tmp:
-            run.gains.to_file(tmp)
-        written += [str(target), str(gains)]
-    return written
+        write_control_log(outputs.path(target), rows)
+        run.gains.to_file(outputs.path(target.with_name(f"{target.stem}.gains.toml")))
 
 
 def _cmd_mission(args: argparse.Namespace) -> int:
@@ -877,10 +873,29 @@ class _Progress:
         sys.stderr.flush()
 
 
-def _check_writable(path: Path) -> None:
-    """Fail before any work when an output cannot be written (missing folder)."""
-    if not path.parent.is_dir():
-        raise UsageError(f"cannot write {path}: folder {path.parent} does not exist")
+ROUTE_FORMATS = (".gpx", ".geojson", ".json", ".csv")
+"""Suffixes ``route --out`` writes."""
+
+
+def _check_output(path: Path, suffixes: Sequence[str]) -> None:
+    """Fail before any work when ``path`` cannot be written: unknown suffix, missing or read-only folder."""
+    if path.suffix.lower() not in suffixes:
+        raise UsageError(f"cannot tell the format of {path}: use {', '.join(suffixes)}")
+    folder = path.parent
+    if not folder.is_dir():
+        raise UsageError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UsageError(f"cannot write {path}: no permission")
+    if path.is_dir():
+        raise UsageError(f"cannot write {path}: it is a folder")
+
+
+def _check_plot(path: Path | None) -> None:
+    """:func:`_check_output` for an image, in a format matplotlib writes."""
+    if path is not None:
+        from matplotlib.backend_bases import FigureCanvasBase
+
+        _check_output(path, tuple(f".{kind}" for kind in FigureCanvasBase.get_supported_filetypes()))
 
 
 def _default_sample() -> Path:

@@ -97,7 +97,7 @@ from sailopt.control import (
 )
 from sailopt.dynamics import BoatParams
 from sailopt.errors import SailoptError
-from sailopt.fileio import atomic_path
+from sailopt.fileio import OutputGroup, atomic_path
 from sailopt.frames import compass_to_yaw, enu_to_nwu, nwu_to_enu
 from sailopt.geo import LocalProjection
 from sailopt.local.potential_field import LocalPlannerParams, PotentialFieldPlanner
@@ -1111,14 +1111,21 @@ def run_mission(
     logger.info("mission: %s", {k: v for k, v in result.to_dict().items() if k != "legs"})
     if out_dir is not None:
         out = Path(out_dir)
+        created = not out.exists()
         out.mkdir(parents=True, exist_ok=True)
         every = max(1, round(gpx_interval_s / ds.attrs["dt_s"]))
         keep = np.r_[np.arange(0, t.size, every), t.size - 1] if (t.size - 1) % every else np.arange(0, t.size, every)
-        result.files.update(
-            route_gpx=write_gpx(route, out / "route.gpx"),
-            track_gpx=write_track_gpx(out / "track.gpx", track_lat[keep], track_lon[keep], track_time[keep]),
-            control_log=guided.write_log(out / "control_log.csv"),
-            plot=plot_mission(result, out / "mission.png"),
-            route_map=plot_route_map(route, out / "route_map.png", wind=wind_field, graph=plan.roadmap.graph),
-        )
+        try:
+            with OutputGroup() as outputs:  # all five files, or none
+                write_gpx(route, outputs.path(out / "route.gpx"))
+                write_track_gpx(outputs.path(out / "track.gpx"), track_lat[keep], track_lon[keep], track_time[keep])
+                guided.write_log(outputs.path(out / "control_log.csv"))
+                plot_mission(result, outputs.path(out / "mission.png"))
+                plot_route_map(route, outputs.path(out / "route_map.png"), wind=wind_field, graph=plan.roadmap.graph)
+        except BaseException:
+            if created:
+                out.rmdir()
+            raise
+        result.files.update(zip(("route_gpx", "track_gpx", "control_log", "plot", "route_map"), outputs.targets,
+                                strict=True))
     return result

@@ -44,6 +44,13 @@ CASES = [
     ("route-out-format", ["route", "--out", "route.xyz"]),
     ("route-out-folder", ["route", "--out", "missing/route.gpx"]),
     ("route-plot-folder", ["route", "--plot", "missing/map.png"]),
+    ("route-plot-format", ["route", "--plot", "map.xyz"]),
+    ("route-out-in-a-file", ["route", "--out", "route.gpx", "--out", "junk.txt/route.csv"]),
+    ("route-out-is-a-folder", ["route", "--out", "folder.csv"]),
+    ("polar-plot-format", ["polar", "--plot", "polar.xyz"]),
+    ("polar-out-format", ["polar", "--out", "polar.xyz"]),
+    ("sweep-plot-format", [*SWEEP, "--plot", "eta.xyz"]),
+    ("simulate-log-format", [*FIG6, "--log", "log.txt"]),
     ("route-grib-missing", ["route", "--grib", "{missing}", "--start", "47.3,-3.6", "--goal", "43.7,-8.3"]),
     ("route-grib-empty", ["route", "--grib", "{empty}", "--start", "47.3,-3.6", "--goal", "43.7,-8.3"]),
     ("route-grib-junk", ["route", "--grib", "{text}", "--start", "47.3,-3.6", "--goal", "43.7,-8.3"]),
@@ -96,6 +103,7 @@ def workdir(tmp_path, monkeypatch):
     (tmp_path / "empty.grb2").write_bytes(b"")
     (tmp_path / "empty.pol").write_bytes(b"")
     (tmp_path / "junk.txt").write_text("this is not a forecast\nnor a polar\n")
+    (tmp_path / "folder.csv").mkdir()
     monkeypatch.chdir(tmp_path)
     return tmp_path
 
@@ -173,3 +181,38 @@ def test_empty_forecast_file_is_named_as_a_forecast(workdir, capsys):
     assert main(["info", "empty.grb2"]) == 2
     error = capsys.readouterr().err
     assert "not a GRIB or netCDF file" in error and "polar" not in error
+
+
+@pytest.mark.parametrize("failure", [OSError("disk full"), KeyboardInterrupt()], ids=["error", "ctrl-c"])
+def test_route_outputs_all_or_nothing(failure, workdir, monkeypatch, capsys):
+    """The plot fails after the GPX and CSV were written: neither is left, nor any temporary file."""
+    import sailopt.plotting_route
+
+    def failing_plot(route, path, **kwargs):
+        Path(path).write_bytes(b"half a png")
+        raise failure
+
+    monkeypatch.setattr(sailopt.plotting_route, "plot_route_map", failing_plot)
+    before = sorted(p.name for p in workdir.iterdir())
+    argv = ["route", "--nodes", "200", "--no-refine", "--quiet", "--out", "r.gpx", "--out", "r.csv", "--plot", "m.png"]
+    if isinstance(failure, KeyboardInterrupt):
+        assert main(argv) == 130
+    else:
+        with pytest.raises(OSError, match="disk full"):
+            main(argv)
+    assert sorted(p.name for p in workdir.iterdir()) == before
+    assert main(argv[:-2]) == 0  # without the plot both are written
+    assert {"r.gpx", "r.csv"} <= {p.name for p in workdir.iterdir()}
+
+
+def test_mission_outputs_all_or_nothing(workdir, monkeypatch):
+    """The last of the mission's five files fails: the four before it are not left, nor the new folder."""
+    import sailopt.plotting_route
+
+    def failing_map(route, path, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(sailopt.plotting_route, "plot_route_map", failing_map)
+    with pytest.raises(OSError, match="disk full"):
+        main(["mission", "--nodes", "200", "--quiet", "--out", "run"])
+    assert not (workdir / "run").exists()

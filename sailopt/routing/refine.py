@@ -587,10 +587,15 @@ def refine_route(
             dense = dataclasses.replace(settings, piece_s=settings.dense_piece_s, max_wall_time_s=remaining)
             refined, reason, settings = _solve(route, wind, polar, land, obstacles, dense, stats, start)
             settings = dataclasses.replace(settings, max_wall_time_s=float(max_wall_time_s))
-        if drop_excursions and (tack_s > 0 or gybe_s > 0) and refined is not None and reason.startswith("accepted"):
-            iterations = max(DROP_MIN_ITERATIONS, stats.get("iterations", 0))
-            refined, reason = _drop_manoeuvres(route, refined, reason, wind, polar, land, obstacles, settings,
-                                               stats, began, min(iterations, settings.max_iter))
+        if drop_excursions and (tack_s > 0 or gybe_s > 0):
+            # from the accepted refined route, else from the graph route itself (its moved polyline,
+            # sailed exactly, can be accepted without a solve)
+            iterations = min(max(DROP_MIN_ITERATIONS, stats.get("iterations", 0)), settings.max_iter)
+            accepted = refined is not None and reason.startswith("accepted")
+            dropped, dropped_reason = _drop_manoeuvres(route, refined if accepted else start, reason, accepted, wind,
+                                                       polar, land, obstacles, settings, stats, began, iterations)
+            if accepted or dropped_reason.startswith("accepted"):
+                refined, reason = dropped, dropped_reason
     except _Rejected as exc:
         reason = str(exc)
     except Exception as exc:  # noqa: BLE001 - any CasADi/IPOPT failure must keep the graph route
@@ -736,12 +741,12 @@ COLLAPSE_MOVES = 200
 def _collapsed(
     best: Route, route: Route, wind: Any, polar: Any, land: LandMask | Literal["globe"] | None,
     obstacles: Obstacles | None, cfg: _Settings,
-) -> tuple[Route, int, int]:
+) -> tuple[Route, int, int, LandMask | None]:
     """``best`` with runs moved (:func:`_without_run`) while each move sails faster exactly and stays clear.
 
-    No program is solved. Returns the moved route, sailed exactly, and how many interior runs (a
-    pair of manoeuvres each) and end runs (one each) were moved. ``land`` is tested on a
-    global-land-mask raster round the route when it is ``"globe"``.
+    No program is solved. Returns the moved route, sailed exactly, how many interior runs (a pair
+    of manoeuvres each) and end runs (one each) were moved, and the land mask it was tested on
+    (``land`` itself, or a global-land-mask raster round the route when it is ``"globe"``).
     """
     clear_land = land
     if isinstance(land, str):
@@ -782,17 +787,21 @@ def _collapsed(
                 break
         if not moved_one:
             break
-    return current, pairs, ends
+    return current, pairs, ends, clear_land
 
 
 def _drop_manoeuvres(
-    route: Route, refined: Route, reason: str, wind: Any, polar: Any,
+    route: Route, refined: Route, reason: str, accepted: bool, wind: Any, polar: Any,
     land: LandMask | Literal["globe"] | None, obstacles: Obstacles | None, cfg: _Settings,
     stats: dict[str, Any], began: float, iterations: int,
 ) -> tuple[Route, str]:
-    """Drop tack/gybe excursions of the accepted refined route, re-solving from the route without them.
+    """Drop tack/gybe excursions of ``refined``, re-solving from the route without them.
 
-    First all at once (:func:`_collapsed`), then greedily one run at a time, shortest first. A
+    ``refined`` is the accepted refined route, or (``accepted`` false: the first solve failed)
+    the graph route with its long legs cut. First all excursions at once (:func:`_collapsed`):
+    the moved polyline, sailed exactly, is itself a candidate (accepted as the solver's results
+    are), and the program is solved from it; then, from an accepted route only, greedily one run
+    at a time, shortest first. A
     candidate is solved only when its moved polyline, sailed exactly, is already faster than the
     current best (in a steady wind it is, by the manoeuvre times saved); its solution replaces the
     best only when it is valid (exactly evaluated, clear of land and obstacles) and faster. After
@@ -828,12 +837,26 @@ def _drop_manoeuvres(
         return (solves < MANOEUVRE_SOLVES and budget > 0
                 and _time.perf_counter() - began < cfg.max_wall_time_s)
 
-    collapsed, moved_pairs, moved_ends = _collapsed(best, route, wind, polar, land, obstacles, cfg)
-    if moved_pairs + moved_ends > 1 and affordable():  # a single move is the greedy loop's first candidate
-        found = solve(collapsed, f"{moved_pairs + moved_ends} runs at once")
-        if found is not None:
-            (best, best_reason), pairs, ends = found, moved_pairs, moved_ends
-    while affordable():
+    collapsed, moved_pairs, moved_ends, clear_land = _collapsed(best, route, wind, polar, land, obstacles, cfg)
+    if moved_pairs + moved_ends > (1 if accepted else 0):  # a single move is the greedy loop's first candidate
+        what = f"{moved_pairs + moved_ends} runs at once"
+        unsolved = {"status": "moved polyline, not solved"}
+        try:
+            moved, moved_reason = _check(route, wind, polar, np.asarray(collapsed.lat), np.asarray(collapsed.lon),
+                                         float(to_epoch_seconds(route.time[0])), clear_land, obstacles, cfg, unsolved,
+                                         collapsed.via_index)
+        except _Rejected as exc:
+            moved, moved_reason = None, str(exc)
+        if moved is not None and moved_reason.startswith("accepted") and moved.duration_s < best.duration_s - 1e-3:
+            best, best_reason, pairs, ends, accepted = moved, moved_reason, moved_pairs, moved_ends, True
+            stats.update(unsolved)
+        else:
+            _LOG.debug("dropping %s without a solve: %s", what, moved_reason)
+        if affordable():
+            found = solve(collapsed, what)
+            if found is not None:
+                (best, best_reason), pairs, ends, accepted = found, moved_pairs, moved_ends, True
+    while accepted and affordable():
         runs = _tack_runs(best)
         if len(runs) < 2:
             break
