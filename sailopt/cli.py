@@ -107,7 +107,7 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Describe a forecast (GRIB 1/2, netCDF, or several one-step files) or a polar table.",
     )
     info.add_argument("files", nargs="+", metavar="FILE", help="forecast file(s) or directory, or one polar file")
-    info.add_argument("--tws", type=_speed, default=12.0, metavar="KN", help="true wind speed for beat/run angles of a polar (knots, default 12)")
+    info.add_argument("--tws", type=_non_negative, default=12.0, metavar="KN", help="true wind speed for beat/run angles of a polar (knots, default 12)")
     info.add_argument("--boat", metavar="KEY", help="record to pick from an ORC JSON file (sail number, type or name)")
     info.add_argument("--json", action="store_true", help="print one JSON object")
     info.set_defaults(handler=_cmd_info)
@@ -133,7 +133,7 @@ def _build_parser() -> argparse.ArgumentParser:
     polar.add_argument("--from-model", action="store_true", help="generate the polar from the 3-DOF boat model (steady states, best sail)")
     polar.add_argument("--params", type=Path, metavar="FILE", help="boat parameters (.toml/.json) for --from-model (default: the shipped robotic sailboat)")
     polar.add_argument("--out", type=Path, metavar="POL", help="write the polar as an OpenCPN table")
-    polar.add_argument("--tws", type=_speed, metavar="KN", help="true wind speed (knots)")
+    polar.add_argument("--tws", type=_non_negative, metavar="KN", help="true wind speed (knots)")
     polar.add_argument("--twa", type=_finite, metavar="DEG", help="true wind angle (degrees, either tack)")
     polar.add_argument("--plot", type=Path, metavar="PNG", help="write the polar diagram (no-go zones shaded)")
     polar.add_argument("--json", action="store_true", help="print one JSON object")
@@ -209,7 +209,7 @@ def _build_parser() -> argparse.ArgumentParser:
         ),
     )
     simulate.add_argument("--scenario", required=True, choices=["steady", "fig6", "fig7"], help="scenario to run")
-    simulate.add_argument("--wind-speed", type=_speed, default=4.0, metavar="MS", help="true wind speed (m/s, default 4)")
+    simulate.add_argument("--wind-speed", type=_non_negative, default=4.0, metavar="MS", help="true wind speed (m/s, default 4)")
     simulate.add_argument("--twa", type=_finite, default=60.0, metavar="DEG", help="true wind angle for 'steady' (degrees, + = wind over starboard; default 60)")
     simulate.add_argument("--params", type=Path, metavar="FILE", help="boat parameters (.toml/.json; default: the shipped robotic sailboat)")
     simulate.add_argument("--controller", default="all", choices=["course", "heading", "switching", "all"], help="controller of fig6/fig7 (default all: the scenario's set)")
@@ -300,9 +300,6 @@ def _non_negative(text: str) -> float:
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
     return value
-
-
-_speed = _non_negative
 
 
 def _whole(text: str, low: int, high: int | None = None) -> int:
@@ -479,7 +476,8 @@ def _cmd_polar(args: argparse.Namespace) -> int:
                 plot_polar(polar, outputs.path(args.plot))
                 report["plot"] = str(args.plot)
     except OSError as error:
-        raise UsageError(f"cannot write {error.filename or args.out or args.plot}: {error.strerror or error}") from None
+        targets = " and ".join(str(path) for path in (args.out, args.plot) if path is not None)
+        raise UsageError(f"cannot write {targets}: {error.strerror or error}") from None
     if args.json:
         _print_json(report)
     else:
