@@ -184,13 +184,14 @@ def check_points(points: Sequence[tuple[float, float]]) -> np.ndarray:
     except (TypeError, ValueError):
         raise InvalidPointError(f"route points must be (lat, lon) pairs in degrees, got {points!r}") from None
     if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2:
-        raise InvalidPointError(f"a route needs a start and a goal as (lat, lon) pairs, got {len(pts)} value(s)")
+        raise InvalidPointError(f"a route needs a start and a goal, each a (lat, lon) pair, got {points!r}")
     labels = ["the start", *(f"via point {k}" for k in range(1, len(pts) - 1)), "the goal"]
     for label, (lat, lon) in zip(labels, pts):
         if not (np.isfinite(lat) and np.isfinite(lon) and abs(lat) <= 90.0):
             raise InvalidPointError(f"{label} ({lat:g}, {lon:g}) is not a position: latitude within -90..90, both finite")
-    legs = _leg_lengths(pts)
-    for k in np.flatnonzero(legs < MIN_LEG_M):
+    close = np.flatnonzero(_leg_lengths(pts) < MIN_LEG_M)
+    if close.size:
+        k = int(close[0])
         raise InvalidPointError(f"{labels[k + 1]} is the same position as {labels[k]}: "
                                 f"consecutive route points must be at least {MIN_LEG_M:g} m apart")
     return pts
