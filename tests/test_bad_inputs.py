@@ -17,8 +17,9 @@ SWEEP = ["sweep", "--grib", str(SAMPLE), "--polar", str(POLAR), "--start", "47.3
          "--depart-from", "2026-01-15T00:00Z", "--depart-to", "2026-01-15T12:00Z", "--every", "6h"]
 FIG6 = ["simulate", "--scenario", "fig6"]
 
-# (id, argv); "{empty}", "{text}" and "{missing}" stand for an empty file, a text file of junk and a
-# path that does not exist (all in the working folder); outputs are written into the working folder
+# (id, argv); "{empty}", "{empty_pol}", "{text}" and "{missing}" stand for an empty .grb2 file, an
+# empty .pol file, a text file of junk and a path that does not exist (all in the working folder);
+# outputs are written into the working folder
 CASES = [
     ("no-command", []),
     ("unknown-command", ["navigate"]),

@@ -51,8 +51,8 @@ Dropping the graph's excursions
 -------------------------------
 The program keeps the graph route's tack and gybe structure, but a roadmap route often has
 extra short excursions onto the other side and back, each costing its full manoeuvre time.
-Once the structure-keeping result is accepted, runs of legs on one side are tried shortest
-first: the run's legs are moved, with their own vectors, onto a neighbouring run on the same
+After the structure-keeping solve (from its result when accepted, else from the graph route
+itself), runs of legs on one side are tried shortest first: the run's legs are moved, with their own vectors, onto a neighbouring run on the same
 side (the one beyond the adjacent opposite run with fewer legs; the waypoints in between
 shift by the run's displacement; start, goal and via points stay). An interior run so loses
 its pair of manoeuvres, a run at either end its single one. The moved polyline is sailed
@@ -61,8 +61,9 @@ manoeuvre times saved) the program is solved again from it (its waypoints, tack 
 manoeuvres and times), and the result replaces the current best only when it passes the
 acceptance below and is faster. First all the moves are made at once, without solving: runs
 are moved, shortest first, while the moved polyline sails faster exactly and stays clear of land
-and obstacles, and the program is solved once from the result (a zig-zag upwind graph route with
-ten excursions needs one solve, not ten). Then greedily, one run at a time: after every gain the
+and obstacles; that polyline is itself a candidate (it needs no solve), and the program is solved
+once from it (a zig-zag upwind graph route with ten excursions needs one solve, not ten). Then,
+from an accepted route only, greedily, one run at a time: after every gain the
 runs are listed again; at most ``MANOEUVRE_SOLVES`` solves in all, sharing as many IPOPT
 iterations as the first solve took (``DROP_MIN_ITERATIONS`` at least).
 The refined route may therefore have fewer manoeuvres than the graph route, never more.
@@ -194,9 +195,11 @@ class RefineResult:
         program's own arrival time, s), ``variables``, ``constraints``, ``land_samples``,
         ``wall_s`` (total refinement wall time, s), ``piece_m`` (longest refined leg, m) and
         ``program_waypoints`` (the graph route's waypoints once its legs longer than ``piece_m``
-        are cut: the refined route's); the solver entries are absent when no program was solved.
-        The solver entries describe the solve of the returned refined route. When the first solve
-        was accepted and ``drop_excursions`` also ``manoeuvre_solves`` (extra solves spent
+        are cut: the refined route's); the solver entries are absent when no program was solved, and
+        ``status`` is "moved polyline, not solved" when the returned route is the graph route with
+        its excursions dropped, accepted without a solve (the other entries are the failed solve's).
+        The solver entries describe the solve of the returned refined route. With
+        ``drop_excursions`` (and a tack or gybe time above 0) also ``manoeuvre_solves`` (extra solves spent
         dropping excursions), ``manoeuvre_candidates_screened`` (candidates not solved: their
         moved polyline was not faster, or could not be sailed), ``pairs_removed`` (interior
         excursions dropped, two manoeuvres each),
@@ -494,8 +497,8 @@ def refine_route(
 
     Solves the nonlinear program of the module notes with IPOPT, then sails its result with
     :func:`~sailopt.routing.evaluate.evaluate_path` and checks every leg against land and
-    obstacles. When that is accepted (and ``drop_excursions``), tries dropping the graph route's
-    tack/gybe excursions (module notes), so the result may have fewer manoeuvres than the graph
+    obstacles. Then (with ``drop_excursions``) tries dropping the graph route's tack/gybe
+    excursions, from the accepted result or else from the graph route (module notes), so the result may have fewer manoeuvres than the graph
     route, never more (``reason`` and ``solver_stats`` say how many were dropped). Never raises
     for a solver problem: the graph route is returned with the reason.
 
@@ -530,8 +533,9 @@ def refine_route(
     max_wall_time_s : float
         Wall-time limit of all the refinement's IPOPT solves together (counted from its start), s.
     drop_excursions : bool
-        Try dropping the graph route's tack/gybe excursions once the first solve is accepted
-        (only when a manoeuvre costs time: with both times 0 there is nothing to save); False
+        Try dropping the graph route's tack/gybe excursions after the first solve (from its result
+        when accepted, else from the graph route; only when a manoeuvre costs time: with both
+        times 0 there is nothing to save); False
         keeps the graph route's tack sides, so its number of manoeuvres (a gybe becomes a tack
         when the refined legs round it sail upwind).
 
@@ -734,6 +738,17 @@ def _without_run(route: Route, runs: list[tuple[int, int]], i: int) -> tuple[np.
     return lat_new, lon_new
 
 
+def _land_mask(land: LandMask | Literal["globe"] | None, box: tuple[float, float, float, float],
+               margin_m: float) -> LandMask | None:
+    """The land to test against: ``land`` with at least ``margin_m`` (m), or global-land-mask over
+    ``box`` (lat_min, lat_max, lon_min, lon_max, degrees) for ``"globe"``; None for open water."""
+    if land is None:
+        return None
+    if isinstance(land, str):
+        return LandMask.from_globe(*box, margin_m=margin_m)
+    return dataclasses.replace(land, margin_m=margin_m) if margin_m > land.margin_m else land
+
+
 COLLAPSE_MOVES = 200
 """Most run moves tried (each sailed exactly, no solve) when dropping all excursions at once."""
 
@@ -748,14 +763,10 @@ def _collapsed(
     of manoeuvres each) and end runs (one each) were moved, and the land mask it was tested on
     (``land`` itself, or a global-land-mask raster round the route when it is ``"globe"``).
     """
-    clear_land = land
-    if isinstance(land, str):
-        lat, lon = np.asarray(best.lat, dtype=float), _unwrapped(best.lon)
-        pad = 2.0 * cfg.radius_m / M_PER_DEG_LAT
-        clear_land = LandMask.from_globe(float(lat.min() - pad), float(lat.max() + pad), float(lon.min() - 2 * pad),
-                                         float(lon.max() + 2 * pad), margin_m=cfg.margin_m)
-    elif land is not None and cfg.margin_m > land.margin_m:
-        clear_land = dataclasses.replace(land, margin_m=cfg.margin_m)
+    lat, lon = np.asarray(best.lat, dtype=float), _unwrapped(best.lon)
+    pad = 2.0 * cfg.radius_m / M_PER_DEG_LAT
+    clear_land = _land_mask(land, (float(lat.min() - pad), float(lat.max() + pad), float(lon.min() - 2 * pad),
+                                   float(lon.max() + 2 * pad)), cfg.margin_m)
 
     def clear(lat: np.ndarray, lon: np.ndarray) -> bool:
         ends = (lat[:-1], lon[:-1], lat[1:], lon[1:])
@@ -946,14 +957,8 @@ def _refine(
     lon_lo = np.maximum(lon0 - half_lon, w_lon0 + inset_lon)
     lon_hi = np.minimum(lon0 + half_lon, w_lon1 - inset_lon)
 
-    exact_land: LandMask | None = None
-    if land is not None:
-        if isinstance(land, str):
-            exact_land = LandMask.from_globe(box[0], box[1], box[2], box[3], margin_m=cfg.margin_m)
-        elif cfg.margin_m > land.margin_m:
-            exact_land = dataclasses.replace(land, margin_m=cfg.margin_m)
-        else:
-            exact_land = land
+    exact_land = _land_mask(land, box, cfg.margin_m)
+    if exact_land is not None:
         r_lat0, r_lat1, r_lon0, r_lon1 = exact_land.bounds
         shift = 360.0 * np.floor((lon0 - r_lon0) / 360.0)
         lat_lo = np.maximum(lat_lo, r_lat0 + 1e-6)
