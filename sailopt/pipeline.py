@@ -93,6 +93,7 @@ from sailopt.control import (
     CSV_LOG_COLUMNS,
     CompiledController,
     ControllerGains,
+    ControlStatus,
     write_control_log,
 )
 from sailopt.dynamics import BoatParams
@@ -102,7 +103,7 @@ from sailopt.frames import compass_to_yaw, enu_to_nwu, nwu_to_enu
 from sailopt.geo import LocalProjection
 from sailopt.local.potential_field import LocalPlannerParams, PotentialFieldPlanner
 from sailopt.sim.environment import ForecastWind, UniformWind, WindProvider
-from sailopt.sim.sensors import Measurement, SensorNoise, Sensors
+from sailopt.sim.sensors import FaultySensors, Measurement, SensorNoise, Sensors
 from sailopt.sim.simulator import Simulator
 from sailopt.timeutil import format_utc
 from sailopt.units import ms_to_kn, wrap_pi
@@ -189,7 +190,7 @@ speed (m/s), the planner's crosstrack (m), waypoint index and mode (:data:`MODE_
 controller's γ, γ̃ (rad), χ, ĉ (rad/s²), V_2, status bits, and the sheet command (rad)."""
 
 MODE_CODES: Mapping[str, int] = {
-    "direct": 0, "beat": 1, "run": 2, "corridor": 3, "avoid": 4, "tack": 5, "gybe": 6, "reached": 7,
+    "direct": 0, "beat": 1, "run": 2, "corridor": 3, "avoid": 4, "tack": 5, "gybe": 6, "reached": 7, "hold": 8,
 }
 """Numeric code of each :class:`~sailopt.local.potential_field.LocalCommand` mode in the log."""
 
@@ -245,6 +246,10 @@ class GuidedController:
     record : bool
         Keep one log row per control step (:attr:`rows`).
 
+    A bad measurement (not finite, or beyond the plausibility limits of the planner and of the
+    controller's gains) holds the planner's last direction and gives a neutral rudder for that
+    control period; :attr:`invalid_samples` and ``planner.held_samples`` count them.
+
     Raises
     ------
     PipelineError
@@ -270,6 +275,8 @@ class GuidedController:
         self.vane_x_m = float(vane_x_m)
         self.record = record
         self.rows: list[dict[str, float]] = []
+        self.invalid_samples = 0
+        """Control periods whose measurement the controller rejected (``INVALID_INPUT``)."""
         self._t_plan = -math.inf
         self._command: Any = None
         self._eps_t = 1e-9 * max(1.0, self.planner_period_s)
@@ -304,6 +311,8 @@ class GuidedController:
             "omega_r": cmd.omega_r_rad_s,
         }
         delta_r, status, diag = self.controller.step(inputs)
+        if status & ControlStatus.INVALID_INPUT:
+            self.invalid_samples += 1
         if self.record:
             inputs.update(
                 delta_r=delta_r,
@@ -399,6 +408,12 @@ def _gains_for(params: BoatParams, control_period_s: float, v_crit: float,
     return dataclasses.replace(base, j33=params.j33, sigma_r=params.sigma_r, dt=control_period_s, v_crit=v_crit)
 
 
+def _sensors(noise_ms: float, seed: int, faults: Mapping[float, Mapping[str, float]] | None) -> Sensors:
+    """GPS velocity noise of ``noise_ms`` (m/s), with ``faults`` injected when given."""
+    noise = SensorNoise(velocity_ms=noise_ms)
+    return FaultySensors(faults, noise, seed) if faults else Sensors(noise, seed)
+
+
 def _json_vcrit(v: float) -> float:
     return JSON_INF_VCRIT if v == math.inf else float(v)
 
@@ -423,6 +438,9 @@ class ControllerRun:
         Whether the waypoint was reached.
     duration_s : float
         Simulated time, s.
+    invalid_samples, planner_holds : int
+        Bad measurements: control periods the controller rejected, planner calls that held
+        (:class:`GuidedController`).
     gains : ControllerGains
         The gains the compiled controller ran with (what ``export_controller`` needs to replay
         the log).
@@ -438,6 +456,8 @@ class ControllerRun:
     rudder_tv_first5s_rad: float
     reached: bool
     duration_s: float
+    invalid_samples: int
+    planner_holds: int
     gains: ControllerGains = field(repr=False)
     dataset: xr.Dataset = field(repr=False)
 
@@ -451,6 +471,8 @@ class ControllerRun:
             "rudder_tv_first5s_rad": float(self.rudder_tv_first5s_rad),
             "reached": bool(self.reached),
             "duration_s": float(self.duration_s),
+            "invalid_samples": self.invalid_samples,
+            "planner_holds": self.planner_holds,
         }
 
 
@@ -582,6 +604,7 @@ def run_scenario(
     dt_s: float = 0.05,
     control_period_s: float = 0.1,
     planner_period_s: float = 1.0,
+    sensor_faults: Mapping[float, Mapping[str, float]] | None = None,
 ) -> ScenarioResult:
     """Run the paper's Fig. 6 or Fig. 7 scenario for a set of controllers.
 
@@ -620,6 +643,9 @@ def run_scenario(
         Base gains; J33, σ_r, dt and V_crit are always replaced.
     dt_s, control_period_s, planner_period_s : float
         RK4 step, control period and local planner period, s.
+    sensor_faults : mapping, optional
+        Faults injected into every run's measurements
+        (:class:`~sailopt.sim.sensors.FaultySensors`): time (s) -> {measurement field: value}.
 
     Returns
     -------
@@ -661,7 +687,7 @@ def run_scenario(
             planner_period_s=planner_period_s,
             vane_x_m=params.mast_x_m,
         )
-        sensors = Sensors(SensorNoise(velocity_ms=noise), seed=seed)
+        sensors = _sensors(noise, seed, sensor_faults)
         sim = Simulator(params, wind, guided, dt_s=dt_s, control_period_s=control_period_s, sensors=sensors)
         ds = sim.run([0.0, 0.0, yaw, 0.0, 0.0, 0.0], duration, stop=guided.stop)
         ds = _attach_log(ds, guided.log_array())
@@ -671,6 +697,8 @@ def run_scenario(
             vcrit_ms=v_crit,
             reached=guided.reached,
             duration_s=float(ds["time"].values[-1]),
+            invalid_samples=guided.invalid_samples,
+            planner_holds=guided.planner.held_samples,
             gains=run_gains,
             dataset=ds,
             **metrics,
@@ -816,6 +844,9 @@ class MissionResult:
         Length of the sailed track, m.
     legs : tuple of LegStats
         Per leg.
+    invalid_samples, planner_holds : int
+        Control periods whose measurement the controller rejected, and planner calls that held
+        the last direction for a bad sample (:class:`GuidedController`).
     track_lat, track_lon, track_time : np.ndarray
         Sailed track (every simulation step), degrees and datetime64.
     dataset : xarray.Dataset
@@ -835,6 +866,8 @@ class MissionResult:
     sailed_arrival: np.datetime64
     sailed_distance_m: float
     legs: tuple[LegStats, ...]
+    invalid_samples: int
+    planner_holds: int
     track_lat: np.ndarray = field(repr=False)
     track_lon: np.ndarray = field(repr=False)
     track_time: np.ndarray = field(repr=False)
@@ -864,6 +897,8 @@ class MissionResult:
             "sailed_distance_m": float(self.sailed_distance_m),
             "max_crosstrack_m": float(self.max_crosstrack_m),
             "legs": [leg.to_dict() for leg in self.legs],
+            "invalid_samples": self.invalid_samples,
+            "planner_holds": self.planner_holds,
             "files": {k: str(v) for k, v in self.files.items()},
         }
 
@@ -998,6 +1033,7 @@ def run_mission(
     wind_hold_s: float = 10.0,
     time_limit_factor: float = 2.0,
     gpx_interval_s: float = 10.0,
+    sensor_faults: Mapping[float, Mapping[str, float]] | None = None,
 ) -> MissionResult:
     """Plan a route on a forecast, then sail it with the local planner and the compiled controller.
 
@@ -1039,6 +1075,9 @@ def run_mission(
         not reached (> 1).
     gpx_interval_s : float
         Spacing of the sailed track's GPX points, s.
+    sensor_faults : mapping, optional
+        Faults injected into the measurements (:class:`~sailopt.sim.sensors.FaultySensors`):
+        time since departure (s) -> {measurement field: value}.
 
     Returns
     -------
@@ -1081,7 +1120,7 @@ def run_mission(
     first_leg = waypoints[1] - waypoints[0]
     yaw0 = math.atan2(first_leg[1], first_leg[0])
     sim = Simulator(params, wind, guided, dt_s=dt_s, control_period_s=control_period_s,
-                    sensors=Sensors(SensorNoise(velocity_ms=noise_ms), seed=seed))
+                    sensors=_sensors(noise_ms, seed, sensor_faults))
     ds = sim.run([0.0, 0.0, yaw0, 0.0, 0.0, 0.0], time_limit_factor * planned, stop=guided.stop)
     ds = _attach_log(ds, guided.log_array())
 
@@ -1103,6 +1142,8 @@ def run_mission(
         sailed_arrival=(depart_ns + np.timedelta64(round(sailed), "s")).astype("datetime64[s]"),
         sailed_distance_m=float(steps.sum()),
         legs=_leg_stats(route, waypoints, ds),
+        invalid_samples=guided.invalid_samples,
+        planner_holds=guided.planner.held_samples,
         track_lat=track_lat,
         track_lon=track_lon,
         track_time=track_time,

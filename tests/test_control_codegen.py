@@ -31,7 +31,7 @@ from sailopt.errors import CodegenError
 
 finite = st.floats(-4.0, 4.0)
 measurement_strategy = st.fixed_dictionaries({n: finite for n in MEASUREMENT_NAMES})
-special = st.sampled_from([0.0, math.nan, math.inf, -math.inf, 1e-300, 1e300])
+special = st.sampled_from([0.0, math.nan, math.inf, -math.inf, 1e-300, 1e300, -1e15, 1e17, 100.0, 3.5])
 state_strategy = st.tuples(
     st.lists(st.floats(-2.0, 2.0), min_size=5, max_size=5), st.floats(0.0, 1.0), st.sampled_from([0.0, 1.0])
 ).map(lambda s: [*s[0], s[1], s[2]])

@@ -83,6 +83,12 @@ def inputs_at(psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, c_ha
     return x
 
 
+def set_velocity(x: dict[str, float], v_long: float, v_lat: float) -> None:
+    """Give ``x`` the body velocity (v_long, v_lat), the previous sample's too (no acceleration)."""
+    x["v_north"], x["v_west"] = nwu_velocity(x["psi"], v_long, v_lat)
+    x["v_long_prev"], x["v_lat_prev"] = v_long, v_lat
+
+
 class Reference:
     """Independent NumPy transcription of §III-B/C (paper's sigmoid form, hand-derived ∂χ).
 
@@ -350,7 +356,8 @@ def test_omega_d_dot_matches_finite_difference(
 def test_lagged_blend_rises_with_its_time_constant_and_falls_at_once(tau, dt, v_crit, lam):
     """From rest: b = sig at the first sample, then 1 − e^(−t/τ) towards sig(V) at a speed well
     above V_crit (exact discretisation); a drop below V_crit returns heading control at once."""
-    g = ControllerGains(dt=dt, tau_blend=tau, v_crit=v_crit, lam=lam)
+    # Speed steps of 2 m/s within one period: far beyond the guard's 1 g, which is not tested here.
+    g = ControllerGains(dt=dt, tau_blend=tau, v_crit=v_crit, lam=lam, max_accel=1e3)
     ref = Reference(g)
     fast, slow = v_crit + 1.5, max(v_crit - 0.5, 0.1)
 
@@ -379,7 +386,7 @@ def test_lagged_blend_rises_with_its_time_constant_and_falls_at_once(tau, dt, v_
 @given(x=inputs_strategy(), v_long=st.floats(-3.0, 3.0), v_lat=st.floats(-3.0, 3.0))
 def test_heading_limit_gamma_is_psi(x, v_long, v_lat):
     g = ControllerGains(v_crit=math.inf)
-    x["v_north"], x["v_west"] = nwu_velocity(x["psi"], v_long, v_lat)
+    set_velocity(x, v_long, v_lat)
     _, state_next, status, diag = evaluate(x, g)
     assert diag["chi"] == 0.0 and diag["chi_dot"] == 0.0 and diag["omega_gamma"] == 0.0
     assert math.remainder(diag["gamma"] - x["psi"], 2 * math.pi) == pytest.approx(0, abs=1e-12)
@@ -392,7 +399,7 @@ def test_heading_limit_gamma_is_psi(x, v_long, v_lat):
 def test_course_limit_gamma_is_nwu_course(x, v_long, v_lat):
     assume(math.hypot(v_long, v_lat) > 0.1 and abs(v_lat) / math.hypot(v_long, v_lat) < 0.999)
     g = ControllerGains(v_crit=-1e3)
-    x["v_north"], x["v_west"] = nwu_velocity(x["psi"], v_long, v_lat)
+    set_velocity(x, v_long, v_lat)
     diag = evaluate(x, g)[3]
     course = math.atan2(x["v_west"], x["v_north"])
     assert math.remainder(diag["gamma"] - course, 2 * math.pi) == pytest.approx(0, abs=1e-9)
@@ -406,8 +413,10 @@ def test_course_limit_gamma_is_nwu_course(x, v_long, v_lat):
     v_west=st.floats(-5, 5),
 )
 def test_chi_stays_in_unit_interval(x, g, v_north, v_west):
-    x["v_north"], x["v_west"] = v_north, v_west
-    delta_r, _, _, diag = evaluate(x, g)
+    psi = x["psi"]
+    set_velocity(x, v_north * math.cos(psi) + v_west * math.sin(psi), -v_north * math.sin(psi) + v_west * math.cos(psi))
+    delta_r, _, status, diag = evaluate(x, g)
+    assert not status & ControlStatus.INVALID_INPUT
     assert -1.0 <= diag["chi"] <= 1.0
     assert abs(delta_r) <= g.delta_max
     assert all(math.isfinite(v) for v in diag.values())
@@ -543,13 +552,15 @@ CLOSED_LOOP_GAINS = [
 ]
 
 
+@pytest.mark.parametrize("c_hat_max", [5.0, 0.16])
 @pytest.mark.parametrize("mode", ["course", "heading", "switching"])
 @pytest.mark.parametrize(("overrides", "psi0"), CLOSED_LOOP_GAINS)
 def test_closed_loop_design_model_converges_with_decreasing_lyapunov(
-    library, mode, overrides, psi0
+    library, mode, overrides, psi0, c_hat_max
 ):
+    """Also with the ĉ bound just above the true c = 0.15: the projection keeps V̇ <= 0."""
     v_crit = {"course": -1e3, "heading": math.inf, "switching": 0.5}[mode]
-    g = ControllerGains(dt=0.02, v_crit=v_crit, **overrides)
+    g = ControllerGains(dt=0.02, v_crit=v_crit, c_hat_max=c_hat_max, **overrides)
     ctrl = CompiledController(g, library=library)
     c = 0.15
     # Constant body velocity with 6 deg of leeway: ω_γ = 0, so the paper's V̇ <= 0 applies.
@@ -561,6 +572,21 @@ def test_closed_loop_design_model_converges_with_decreasing_lyapunov(
     # Non-increasing (the sampled law keeps the continuous-time property at these dt).
     assert np.all(np.diff(v) <= 1e-12 * v[0])
     assert v[-1] < 1e-4 * v[0]
+
+
+def test_disturbance_beyond_the_bound_pins_c_hat_there(library):
+    """c = 0.3 rad/s² with |ĉ| <= 0.16: ĉ rests on its bound, flagged, and the heading error
+    settles where the proportional terms make up the rest of the disturbance."""
+    g = ControllerGains(dt=0.02, v_crit=math.inf, c_hat_max=0.16)
+    trace = simulate_design_model(CompiledController(g, library=library), 0.3, lambda t: (2.0, 0.0), t_end=120.0,
+                                  psi0=0.3)
+    _, gt, c_hat, _, status = trace.T
+    assert np.all(np.abs(c_hat) <= 0.16)
+    assert c_hat[-1] == 0.16 and int(status[-1]) & int(ControlStatus.C_HAT_LIMITED)
+    # At rest (ω = 0, ω̇_d = 0): u = −c, ω_d = −K_ωd sin γ̃/(1 + cos γ̃), and (7) gives
+    # c − ĉ = K_p sin γ̃ − K_d ω_d.
+    s_, c_ = math.sin(gt[-1]), math.cos(gt[-1])
+    assert g.k_p * s_ + g.k_d * g.k_omega_d * s_ / (1 + c_) == pytest.approx(0.3 - 0.16, rel=1e-3)
 
 
 @pytest.mark.parametrize("tau_blend", [0.0, 5.0])

@@ -535,7 +535,41 @@ def test_invalid_planner_inputs_raise():
     with pytest.raises(LocalPlannerError):
         pl.step(4.0, 0.0, 0.0, 0.0, 0.0, -6.0)  # time going backwards
     with pytest.raises(LocalPlannerError):
-        pl.step(6.0, math.inf, 0.0, 0.0, 0.0, -6.0)
+        pl.step(math.nan, 0.0, 0.0, 0.0, 0.0, -6.0)  # the clock is not a measurement
+    with pytest.raises(LocalPlannerError):
+        pl.step(6.0, 0.0, 0.0, 0.0, 0.0, -6.0, velocity_nwu=(1.0,))
+
+
+BAD_SAMPLES = [
+    {"x_m": math.inf}, {"y_m": math.nan}, {"x_m": 3e7}, {"psi_rad": math.nan}, {"psi_rad": 1e17},
+    {"wind_x": math.nan}, {"wind_y": 150.0}, {"velocity_nwu": (math.nan, 0.0)}, {"velocity_nwu": (1e15, 0.0)},
+]
+
+
+@pytest.mark.parametrize("bad", BAD_SAMPLES)
+def test_bad_samples_hold_the_last_direction_and_change_nothing(bad):
+    """A planner fed one bad sample answers every later sample as one that skipped it."""
+    def sample(t):  # veering wind, boat sailing along the line
+        return dict(x_m=1.5 * t, y_m=0.1 * t, psi_rad=0.05, wind_x=-6.0 * math.cos(0.01 * t),
+                    wind_y=-6.0 * math.sin(0.01 * t), velocity_nwu=(1.5, 0.1))
+
+    skipping, faulty = planner(), planner()
+    last = None
+    for t in range(40):
+        if t == 20:
+            held = faulty.step(float(t), **(sample(t) | bad))
+            assert held == replace(last, omega_r_rad_s=0.0, mode="hold")
+            continue
+        last = skipping.step(float(t), **sample(t))
+        assert faulty.step(float(t), **sample(t)) == last
+    assert (faulty.held_samples, skipping.held_samples) == (1, 0)
+
+
+def test_a_bad_first_sample_holds_the_measured_heading():
+    cmd = planner().step(0.0, math.nan, 0.0, 0.4, 0.0, -6.0)
+    assert (cmd.gamma_r_rad, cmd.omega_r_rad_s, cmd.mode) == (pytest.approx(0.4, abs=1e-15), 0.0, "hold")
+    cmd = planner().step(0.0, 0.0, 0.0, math.inf, 0.0, -6.0)
+    assert (cmd.gamma_r_rad, cmd.mode) == (0.0, "hold")
 
 
 def test_calm_wind_points_at_the_waypoint():

@@ -55,7 +55,7 @@ REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / "weather_samples" / "gfs-synthetic-biscay-0p25.grb2"
 P = BoatParams.robotic_sailboat()
 RUN_KEYS = {"vcrit_ms", "max_crosstrack_m", "final_course_err_deg", "final_heading_err_deg",
-            "rudder_tv_first5s_rad", "reached", "duration_s"}
+            "rudder_tv_first5s_rad", "reached", "duration_s", "invalid_samples", "planner_holds"}
 
 # (wind speed m/s, waypoint compass bearing deg) in a westerly: TWA 75° both tacks, 90°, and
 # 75° in lighter and stronger wind.
@@ -124,6 +124,7 @@ def test_fig6_default_setup_against_the_paper(fig6_paper, monkeypatch):
     assert set(d["controllers"]) == {"course", "heading"}
     for run in d["controllers"].values():
         assert set(run) == RUN_KEYS
+        assert run["invalid_samples"] == run["planner_holds"] == 0  # no clean sample is rejected
     assert d["controllers"]["heading"]["vcrit_ms"] == JSON_INF_VCRIT
 
 
@@ -257,11 +258,26 @@ def mission(tmp_path_factory):
 
     field = open_forecast([SAMPLE])
     out = tmp_path_factory.mktemp("mission")
-    return run_mission(field, robotic_sailboat_polar(), (45.5, -5.0), (45.38, -4.85), field.time[0], out_dir=out)
+    return run_mission(field, robotic_sailboat_polar(), (45.5, -5.0), (45.38, -4.85), field.time[0], out_dir=out,
+                       sensor_faults=MISSION_FAULTS)
+
+
+# Bad samples on the way, each just before a local-planner call (every 1 s): what the controller
+# rejects (velocity, heading, yaw rate) and what the planner holds through (position, velocity, heading).
+MISSION_FAULTS = {
+    599.95: {"vx_ms": math.nan},
+    1199.95: {"vy_ms": 1e15},
+    1799.95: {"psi_rad": 1e17},
+    2399.95: {"omega_rads": 100.0},
+    2999.95: {"x_m": math.nan},
+}
 
 
 def test_mission_reaches_the_goal_on_time_with_bounded_crosstrack(mission):
+    """Through the five bad samples of MISSION_FAULTS, counted where they were caught."""
     r = mission
+    assert (r.invalid_samples, r.planner_holds) == (4, 4)
+    assert r.to_dict()["invalid_samples"] == 4
     assert r.reached
     assert 10_000.0 < r.route.distance_m < 40_000.0
     assert abs(r.eta_error_s) <= 0.15 * r.planned_duration_s

@@ -139,7 +139,11 @@ typedef struct {{
 void sailopt_controller_init(sailopt_controller *ctrl, const sailopt_controller_gains *gains);
 /* Reset the state only. */
 void sailopt_controller_reset(sailopt_controller *ctrl);
-/* One control step; returns the status bits (also in out->status). */
+/* One control step; returns the status bits (also in out->status). A sample that is not finite
+ * or not plausible (|v| > max_speed, |omega| or |omega_r| > max_yaw_rate, a velocity change
+ * beyond max_accel * dt, |heel| > pi/2, |psi| or |gamma_r| > 1e6 rad) gives
+ * SAILOPT_CONTROLLER_STATUS_INVALID_INPUT, delta_r = 0, and leaves the state as it was (but
+ * for have_prev = 0: the next sample restarts the velocity filter). */
 int sailopt_controller_step(sailopt_controller *ctrl, const sailopt_controller_inputs *in,
                             sailopt_controller_outputs *out);
 void sailopt_controller_get_state(const sailopt_controller *ctrl,

@@ -20,6 +20,15 @@ field names below as flat keys; unknown keys raise :class:`ControllerConfigError
 key; absent keys keep their defaults. ``v_crit = inf`` (TOML) or ``Infinity`` (JSON) selects
 pure heading control. Change single fields with ``dataclasses.replace`` (validated again), e.g.
 to copy J33 and σ_r from the simulated boat.
+
+A bigger boat needs, besides its own J33 and σ_r, a wider measurement guard and a tighter bound
+on ĉ (the fields' docs say why); e.g. for a 12 m ocean racer, in a gains file::
+
+    j33 = 2.6e5        # the STDA 4 m boat's 1066 kg m², scaled by length⁵
+    sigma_r = 3.3e3    # its rudder constant, scaled by length³
+    max_speed = 25.0
+    max_yaw_rate = 1.0
+    c_hat_max = 1.0
 """
 
 from __future__ import annotations
@@ -35,7 +44,7 @@ from typing import Any
 
 from sailopt.errors import SailoptError
 
-__all__ = ["ControllerConfigError", "ControllerGains", "GAIN_NAMES"]
+__all__ = ["GAIN_NAMES", "ControllerConfigError", "ControllerGains"]
 
 
 class ControllerConfigError(SailoptError, ValueError):
@@ -101,6 +110,23 @@ class ControllerGains:
     sigma_r : float
         Rudder constant σ_r = ½ ρ_w S_r r_r C_1 of eq. (3), N m s²/m² (= kg). Default 15:
         ½ · 1000 · 0.13 m² · 1.24 m · 1.5 for the STDA rudder, scaled by length³ to 2 m.
+    max_speed : float
+        Measurement guard: the largest plausible speed over ground |v|, m/s; a faster sample is
+        rejected (``INVALID_INPUT``). Default 10 m/s: three times a 2 m boat's top speed plus a
+        strong tidal stream. A 12 m ocean racer that surfs at 25 kn wants ~25.
+    max_yaw_rate : float
+        Measurement guard: the largest plausible |ω| and |ω_r|, rad/s. Default 3 rad/s
+        (170°/s, several times the fastest spin of a 2 m hull); ~1 for a 12 m boat.
+    max_accel : float
+        Measurement guard: the largest plausible change of the body-frame velocity between two
+        consecutive samples, |ΔV|/dt, m/s². Default 10 m/s² (1 g): a GPS jump, or a heading
+        sample wrong by tens of degrees at speed, exceeds it; a hard turn at 2 m/s and 1 rad/s
+        gives 2 m/s². Only checked when a previous valid sample exists.
+    c_hat_max : float
+        Bound of the disturbance estimate, |ĉ| ≤ c_hat_max, rad/s² (anti-windup by projection:
+        see :mod:`sailopt.control.symbolic`). Default 5 rad/s², four times the largest |ĉ|
+        (1.35) of the Fig. 6/7 scenarios at 12 m/s of wind on the beam; the yaw disturbance of
+        a bigger boat is smaller (rudder authority σ_r v²/J33 scales as 1/length²): ~1 for 12 m.
     """
 
     k_omega_d: float = 1.0
@@ -118,6 +144,10 @@ class ControllerGains:
     anti_windup: bool = True
     j33: float = 33.0
     sigma_r: float = 15.0
+    max_speed: float = 10.0
+    max_yaw_rate: float = 3.0
+    max_accel: float = 10.0
+    c_hat_max: float = 5.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -150,6 +180,10 @@ class ControllerGains:
             )
         if self.v_min >= 1.0:
             raise ControllerConfigError(f"v_min must be < 1 m/s, got {self.v_min!r}")
+        if self.max_speed <= self.v_min:
+            raise ControllerConfigError(
+                f"max_speed ({self.max_speed!r} m/s) must exceed v_min ({self.v_min!r} m/s)"
+            )
 
     def to_vector(self) -> list[float]:
         """Parameter vector of the symbolic/compiled controller, in :data:`GAIN_NAMES` order."""

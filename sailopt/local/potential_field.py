@@ -53,6 +53,11 @@ Waypoint switching: the current waypoint is done when the boat is within
 (so a missed waypoint is never circled). The first leg starts where the boat is at the first
 call. After the last waypoint the planner latches ``reached`` and holds its last direction.
 
+Bad samples: a call whose position, heading, wind or velocity is not finite or not plausible
+(:data:`MAX_POSITION_M`, :data:`MAX_SPEED_MS`, :data:`MAX_ANGLE_RAD`) changes nothing: it returns
+the last command with ``omega_r = 0`` and mode ``"hold"`` (before any valid call: the measured
+heading if it is usable, else 0) and counts it in :attr:`PotentialFieldPlanner.held_samples`.
+
 Frames: positions NWU metres, directions NWU yaw (rad, counter-clockwise from north), winds NWU
 velocity of the air (m/s), as in :mod:`sailopt.frames`. Signed TWA is positive over starboard.
 """
@@ -62,7 +67,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -73,12 +78,31 @@ from sailopt.local.obstacles import LocalPlannerError, MovingCircle, circles_at,
 from sailopt.sail_trim import ardupilot_trim
 from sailopt.units import kn_to_ms, wrap_pi
 
-__all__ = ["LocalCommand", "LocalPlannerParams", "PotentialFieldPlanner", "PotentialTerms", "TrimLaw"]
+__all__ = [
+    "MAX_ANGLE_RAD",
+    "MAX_POSITION_M",
+    "MAX_SPEED_MS",
+    "LocalCommand",
+    "LocalPlannerParams",
+    "PotentialFieldPlanner",
+    "PotentialTerms",
+    "TrimLaw",
+]
 
 logger = logging.getLogger(__name__)
 
 TrimLaw = Callable[[float], float]
 """A sail trim law: sheet angle (rad) of the signed apparent wind angle (rad)."""
+
+MAX_POSITION_M = 2.0e7
+"""Largest plausible |x|, |y| of the boat, m: half the Earth's circumference from the origin."""
+
+MAX_SPEED_MS = 100.0
+"""Largest plausible wind speed and boat speed, m/s (the strongest gust measured is 113 m/s;
+a forecast's mean wind never comes near it)."""
+
+MAX_ANGLE_RAD = 1.0e6
+"""Largest plausible |heading| before wrapping, rad (as the course controller's guard)."""
 
 _TWS_TABLE_STEP_MS = 0.25
 """Spacing of the true-wind-speed table of beat and run angles built at construction, m/s."""
@@ -233,7 +257,8 @@ class LocalCommand:
     mode : str
         ``"reached"``, ``"tack"`` or ``"gybe"`` (the tack changed at this call), ``"avoid"`` (an
         obstacle acts on ``gamma_r``), ``"corridor"`` (sailing back from an edge), ``"beat"`` or
-        ``"run"`` (the waypoint lies in the upwind or downwind no-go sector), else ``"direct"``.
+        ``"run"`` (the waypoint lies in the upwind or downwind no-go sector), ``"hold"`` (a bad
+        sample: the last command held), else ``"direct"``.
     """
 
     gamma_r_rad: float
@@ -284,6 +309,8 @@ class _State:
     tack: int = 1
     reached: bool = False
     corridor_edge: int = 0
+    last: LocalCommand | None = None
+    held: int = 0
 
 
 class PotentialFieldPlanner:
@@ -370,6 +397,11 @@ class PotentialFieldPlanner:
     def reached(self) -> bool:
         """Whether the last waypoint has been reached."""
         return self._state.reached
+
+    @property
+    def held_samples(self) -> int:
+        """Calls so far whose inputs were not finite or not plausible (the last command was held)."""
+        return self._state.held
 
     def no_go_limits_rad(self, tws_ms: float) -> tuple[float, float]:
         """Hard no-go limits ``(beat + margin, run - margin)`` on ``|TWA|`` at ``tws_ms`` (m/s), rad."""
@@ -483,14 +515,20 @@ class PotentialFieldPlanner:
         """
         values = (t_s, x_m, y_m, psi_rad, wind_x, wind_y, *(velocity_nwu or ()))
         try:
-            finite = all(math.isfinite(float(v)) for v in values)
+            t_s, x_m, y_m, psi_rad, wind_x, wind_y, *velocity = (float(v) for v in values)
         except (TypeError, ValueError) as exc:
-            raise LocalPlannerError(f"step() inputs must be numbers, got {values}") from exc
-        if not finite:
-            raise LocalPlannerError(f"step() inputs must be finite, got {values}")
+            raise LocalPlannerError(f"the planner's time, position, heading, wind and velocity must be numbers, "
+                                    f"got {values}") from exc
+        if len(velocity) not in (0, 2):
+            raise LocalPlannerError(f"velocity_nwu must be (north, west), got {velocity_nwu}")
         state = self._state
+        if not math.isfinite(t_s):
+            raise LocalPlannerError(f"the planner's time must be finite, got {t_s}")
         if state.t_prev is not None and t_s < state.t_prev:
             raise LocalPlannerError(f"time went backwards: {t_s} < {state.t_prev}")
+        if not _plausible(x_m, y_m, psi_rad, (wind_x, wind_y), velocity):
+            return self._hold(psi_rad)
+        velocity_nwu = (velocity[0], velocity[1]) if velocity else None
         moving_obstacles = tuple(moving_obstacles)
         if not all(isinstance(o, MovingCircle) for o in moving_obstacles):
             raise LocalPlannerError("moving_obstacles must be MovingCircle instances")
@@ -504,7 +542,8 @@ class PotentialFieldPlanner:
         if state.reached:
             gamma = float(wrap_pi(psi_rad)) if state.gamma is None else state.gamma
             state.gamma, state.t_prev, state.omega = gamma, t_s, 0.0
-            return LocalCommand(gamma, 0.0, sail, state.index, True, state.tack, xte, "reached")
+            state.last = LocalCommand(gamma, 0.0, sail, state.index, True, state.tack, xte, "reached")
+            return state.last
 
         terms = self.potential(t_s, x_m, y_m, wind_x, wind_y, moving_obstacles)
         total = terms.total
@@ -539,7 +578,17 @@ class PotentialFieldPlanner:
 
         omega = self._rate(t_s, gamma)
         state.gamma, state.t_prev, state.omega, state.tack = gamma, t_s, omega, tack
-        return LocalCommand(gamma, omega, sail, state.index, False, tack, xte, mode)
+        state.last = LocalCommand(gamma, omega, sail, state.index, False, tack, xte, mode)
+        return state.last
+
+    def _hold(self, psi_rad: float) -> LocalCommand:
+        """The last command, still, for a bad sample (the measured heading before any command)."""
+        state = self._state
+        state.held += 1
+        if state.last is not None:
+            return replace(state.last, omega_r_rad_s=0.0, mode="hold")
+        gamma = float(wrap_pi(psi_rad)) if abs(psi_rad) <= MAX_ANGLE_RAD else 0.0
+        return LocalCommand(gamma, 0.0, 0.0, state.index, state.reached, state.tack, 0.0, "hold")
 
     def _advance_waypoints(self, position: np.ndarray) -> None:
         """Switch to the next waypoint(s) when reached or passed; latch ``reached`` after the last."""
@@ -617,6 +666,17 @@ class PotentialFieldPlanner:
             v_long = c * velocity[0] + s * velocity[1]
             v_lat = -s * velocity[0] + c * velocity[1]
         return float(apparent_wind_body(psi, v_long, v_lat, wind_x, wind_y)[1])
+
+
+def _plausible(x_m: float, y_m: float, psi_rad: float, wind: tuple[float, float], velocity: list[float]) -> bool:
+    """Whether a sample is finite and within :data:`MAX_POSITION_M`, :data:`MAX_ANGLE_RAD`, :data:`MAX_SPEED_MS`."""
+    return (
+        abs(x_m) <= MAX_POSITION_M
+        and abs(y_m) <= MAX_POSITION_M
+        and abs(psi_rad) <= MAX_ANGLE_RAD
+        and math.hypot(*wind) <= MAX_SPEED_MS
+        and (not velocity or math.hypot(*velocity) <= MAX_SPEED_MS)
+    )
 
 
 def _crosstrack(start: np.ndarray, end: np.ndarray, position: np.ndarray) -> tuple[float, np.ndarray | None]:

@@ -6,7 +6,7 @@ Importing this package imports CasADi (and the weather package for forecast wind
 from sailopt.sail_trim import ardupilot_trim, jaulin_trim, piecewise_linear_trim
 from sailopt.sim.environment import ForecastWind, UniformWind, WindProvider
 from sailopt.sim.sail_trim import OptimalSailTrim
-from sailopt.sim.sensors import Measurement, SensorNoise, Sensors
+from sailopt.sim.sensors import FaultySensors, Measurement, SensorNoise, Sensors
 from sailopt.sim.simulator import (
     Controller,
     HeadingHoldController,
@@ -17,6 +17,7 @@ from sailopt.sim.steady import SteadyState, steady_state
 
 __all__ = [
     "Controller",
+    "FaultySensors",
     "ForecastWind",
     "HeadingHoldController",
     "Measurement",

@@ -8,11 +8,12 @@ drawn from a seeded :class:`numpy.random.Generator`, so the same seed gives the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-__all__ = ["Measurement", "SensorNoise", "Sensors"]
+__all__ = ["BAD_SAMPLES", "FaultySensors", "Measurement", "SensorNoise", "Sensors"]
 
 _BLOCK = 1024
 """Noise rows drawn from the generator at a time (the series depends only on the seed)."""
@@ -158,3 +159,58 @@ class Sensors:
             aws_ms=float(aws_ms),
             heel_rad=float(heel_rad),
         )
+
+
+BAD_SAMPLES: Mapping[str, Mapping[str, float]] = {
+    "GPS spike 1e15 m/s": {"vx_ms": 1e15},
+    "GPS 100 m/s + gyro 100 rad/s": {"vx_ms": 100.0, "omega_rads": 100.0},
+    "NaN velocity": {"vx_ms": math.nan, "vy_ms": math.nan},
+    "heading 1e17 rad": {"psi_rad": 1e17},
+    "heading 3 rad": {"psi_rad": 3.0},
+    "heel 3 rad": {"heel_rad": 3.0},
+    "gyro 2.9 rad/s (plausible)": {"omega_rads": 2.9},
+    "every field NaN": dict.fromkeys(
+        ("x_m", "y_m", "vx_ms", "vy_ms", "psi_rad", "omega_rads", "awa_rad", "aws_ms", "heel_rad"), math.nan
+    ),
+}
+"""One bad sample of each kind the course controller's guard is measured against (name ->
+:class:`Measurement` fields replaced), for :class:`FaultySensors`: absurd, non-finite and
+wrong-but-plausible values (``benchmarks/bench_controller_fuzz.py``)."""
+
+
+class FaultySensors(Sensors):
+    """:class:`Sensors` with injected faults: chosen fields replaced at chosen times.
+
+    Parameters
+    ----------
+    faults : mapping of float to mapping of str to float
+        Time (s) -> {:class:`Measurement` field: value}: the first measurement at or after each
+        time gets those values (e.g. ``{20.0: {"vx_ms": 1e15}}``: one GPS spike at t = 20 s).
+    noise, seed
+        As :class:`Sensors`.
+
+    Raises
+    ------
+    ValueError
+        On a field that is not a measured quantity of :class:`Measurement`.
+    """
+
+    def __init__(self, faults: Mapping[float, Mapping[str, float]], noise: SensorNoise | None = None,
+                 seed: int | np.random.Generator | None = None) -> None:
+        super().__init__(noise, seed)
+        known = {f.name for f in fields(Measurement)} - {"t_s"}
+        for values in faults.values():
+            unknown = set(values) - known
+            if unknown:
+                raise ValueError(f"unknown measurement field(s) {sorted(unknown)} (known: {sorted(known)})")
+        self._pending = sorted((float(t), dict(v)) for t, v in faults.items())
+        self.injected = 0
+        """Faults injected so far."""
+
+    def measure(self, t_s: float, state: np.ndarray, awa_rad: float, aws_ms: float, heel_rad: float) -> Measurement:
+        """As :meth:`Sensors.measure`, with the faults due by ``t_s`` applied."""
+        m = super().measure(t_s, state, awa_rad, aws_ms, heel_rad)
+        while self._pending and self._pending[0][0] <= t_s:
+            m = replace(m, **self._pending.pop(0)[1])
+            self.injected += 1
+        return m
