@@ -38,6 +38,9 @@ SAMPLE_START = (47.3, -3.6)
 SAMPLE_GOAL = (43.7, -8.3)
 """Goal of the sample passage: off Ferrol and A Coruña, Galicia (lat, lon degrees)."""
 
+MAX_SIMULATED_DISTANCE_M = 50_000.0
+"""Largest waypoint ``simulate --distance``: the simulator steps at 20 Hz for up to 3 s per metre."""
+
 SAMPLE_MISSION_START = (45.5, -5.0)
 SAMPLE_MISSION_GOAL = (45.38, -4.85)
 """The default mission: a 17.7 km passage in the middle of the Bay of Biscay, short enough to
@@ -337,8 +340,12 @@ def _utc_time(text: str) -> np.datetime64:
 
 def _cmd_info(args: argparse.Namespace) -> int:
     paths = [Path(name) for name in args.files]
-    if len(paths) == 1 and _is_polar_file(paths[0]):
-        return _info_polar(args, paths[0])
+    if len(paths) == 1:
+        kind = "polar" if args.boat is not None else _file_kind(paths[0])
+        if kind == "polar":
+            return _info_polar(args, paths[0])
+        if kind == "binary":
+            raise UsageError(f"{paths[0]}: neither a polar table nor a GRIB or netCDF forecast (a binary file)")
     return _info_forecast(args, paths)
 
 
@@ -385,7 +392,7 @@ def _info_forecast(args: argparse.Namespace, paths: list[Path]) -> int:
 
 
 def _info_polar(args: argparse.Namespace, path: Path) -> int:
-    polar = _load_polar(path, args.boat)
+    polar = _load_polar(path, args.boat, boat_option=True)
     beat = float(polar.beat_angle_deg(args.tws))
     run = float(polar.run_angle_deg(args.tws))
     report = {
@@ -459,7 +466,7 @@ def _cmd_polar(args: argparse.Namespace) -> int:
 
         polar = robotic_sailboat_polar()
     else:
-        polar = _load_polar(Path(args.file), args.boat)
+        polar = _load_polar(Path(args.file), args.boat, boat_option=True)
     report: dict[str, Any] = {"name": polar.name}
     if args.tws is not None:
         report.update(tws_kn=args.tws, twa_deg=args.twa, speed_kn=float(polar.speed_kn(args.tws, args.twa)))
@@ -493,6 +500,7 @@ def _cmd_polar(args: argparse.Namespace) -> int:
 def _cmd_route(args: argparse.Namespace) -> int:
     from sailopt.boat import robotic_sailboat_polar
     from sailopt.routing.export import write_route
+    from sailopt.routing.land import DEFAULT_DISTANCE_CAP_M
     from sailopt.routing.passage import check_points
     from sailopt.routing.planner import departure_seconds, plan_route
     from sailopt.weather import open_forecast
@@ -500,6 +508,9 @@ def _cmd_route(args: argparse.Namespace) -> int:
     for path in args.out:
         _check_output(path, ROUTE_FORMATS)
     _check_plot(args.plot)
+    if args.land_margin >= DEFAULT_DISTANCE_CAP_M:
+        raise UsageError(f"--land-margin must be below {DEFAULT_DISTANCE_CAP_M:g} m (the reach of the land mask), "
+                         f"got {args.land_margin:g}")
     gribs = args.grib or [_default_sample()]
     uses_sample = args.grib is None
     if args.start is None or args.goal is None:
@@ -592,7 +603,7 @@ def _cmd_route(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from sailopt.routing.passage import check_points
-    from sailopt.sweep import parse_duration, plot_sweep, run_sweep
+    from sailopt.sweep import ClusterLostError, parse_duration, plot_sweep, run_sweep
 
     every = parse_duration(args.every)
     check_points([args.start, *args.via, args.goal])
@@ -601,23 +612,29 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     _check_plot(args.plot)
     polar = _load_polar(args.polar, None)
     progress = _Progress(enabled=not args.quiet)
-    result = run_sweep(
-        args.grib,
-        polar,
-        [args.start, *args.via, args.goal],
-        depart_from=args.depart_from,
-        depart_to=args.depart_to,
-        every=every,
-        members=args.members,
-        nodes=args.nodes,
-        seed=args.seed,
-        tack_time_s=args.tack_time,
-        gybe_time_s=args.gybe_time,
-        refine=not args.no_refine,
-        scheduler=args.scheduler,
-        workers=args.workers,
-        progress=lambda done, total: progress.stage("routes", done, total),
-    )
+    try:
+        result = run_sweep(
+            args.grib,
+            polar,
+            [args.start, *args.via, args.goal],
+            depart_from=args.depart_from,
+            depart_to=args.depart_to,
+            every=every,
+            members=args.members,
+            nodes=args.nodes,
+            seed=args.seed,
+            tack_time_s=args.tack_time,
+            gybe_time_s=args.gybe_time,
+            refine=not args.no_refine,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            progress=lambda done, total: progress.stage("routes", done, total),
+        )
+    except ClusterLostError as lost:  # the runs that finished are written, then the error said
+        if args.out is None:
+            raise
+        raise ClusterLostError(f"{lost}; wrote the partial table to {lost.partial.write(args.out)}",
+                               lost.partial) from None
     with OutputGroup() as outputs:
         if args.out is not None:
             result.write(outputs.path(args.out))
@@ -683,8 +700,15 @@ def _simulate_figure(args: argparse.Namespace) -> int:
     if args.controller != "all" and args.controller not in SCENARIO_CONTROLLERS[args.scenario]:
         known = ", ".join(SCENARIO_CONTROLLERS[args.scenario])
         raise UsageError(f"{args.scenario} has no controller {args.controller!r} (it has {known})")
+    if not args.wind_speed > 0:
+        raise UsageError(f"--wind-speed must be above 0 for {args.scenario}: a boat in no wind does not sail")
     if not (np.isfinite(args.distance) and args.distance > 0):
         raise UsageError("--distance must be a finite distance > 0 (m)")
+    if args.distance > MAX_SIMULATED_DISTANCE_M:
+        raise UsageError(f"--distance must be at most {MAX_SIMULATED_DISTANCE_M:g} m: the simulator steps at 20 Hz "
+                         f"(sail longer passages with 'sailopt mission'), got {args.distance:g}")
+    if args.vcrit is not None and (np.isnan(args.vcrit) or args.vcrit == -np.inf):
+        raise UsageError(f"--vcrit must be a speed in m/s or inf (heading control), got {args.vcrit:g}")
     if args.noise is not None and not (np.isfinite(args.noise) and args.noise >= 0):
         raise UsageError("--noise must be a finite sigma >= 0 (m/s)")
     if args.log is not None:
@@ -762,6 +786,8 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a folder")
     polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
+    params = _load_boat_params(args.params)
+    gains = _load_closed_loop_gains(args.gains)
     progress = _Progress(enabled=not (args.json or args.quiet))
     progress.say("opening the forecast")
     wind = open_forecast(gribs)
@@ -772,11 +798,11 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         start,
         goal,
         args.depart if args.depart is not None else wind.time[0],
-        params=_load_boat_params(args.params),
+        params=params,
         out_dir=args.out,
         nodes=args.nodes,
         seed=args.seed,
-        gains=_load_closed_loop_gains(args.gains),
+        gains=gains,
     )
     progress.done()
     report = result.to_dict()
@@ -793,6 +819,9 @@ def _cmd_mission(args: argparse.Namespace) -> int:
             f"sailed {leg['sailed_duration_s']:.0f} s, crosstrack max {leg['max_crosstrack_m']:.1f} m, "
             f"rms {leg['rms_crosstrack_m']:.1f} m"
         )
+    if report["invalid_samples"] or report["planner_holds"]:
+        print(f"  bad measurements: {report['invalid_samples']} control periods rejected by the controller, "
+              f"{report['planner_holds']} planner calls held the last direction")
     for path in report["files"]:
         print(f"wrote {path}")
     return 0
@@ -801,10 +830,9 @@ def _cmd_mission(args: argparse.Namespace) -> int:
 def _cmd_export_controller(args: argparse.Namespace) -> int:
     from sailopt.control import export_controller
 
-    if args.gains is not None and not args.gains.is_file():
-        raise UsageError(f"gains file not found: {args.gains}")
+    gains = _load_gains(args.gains)
     try:
-        written = export_controller(args.out, args.gains)
+        written = export_controller(args.out, gains)
     except OSError as error:
         raise UsageError(f"cannot write {args.out}: {error.strerror or error}") from None
     if args.json:
@@ -817,23 +845,32 @@ def _cmd_export_controller(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------------- helpers
 
 
-def _is_polar_file(path: Path) -> bool:
-    """True when ``path`` is a regular text file, neither GRIB nor netCDF (binary goes to the forecast reader)."""
+def _file_kind(path: Path) -> str:
+    """What ``info`` takes ``path`` for: "forecast" (no regular file, a forecast suffix, a GRIB or
+    netCDF signature), "polar" (a text file, or one it cannot read) or "binary" (anything else)."""
     if not path.is_file() or path.suffix.lower() in _FORECAST_SUFFIXES:
-        return False
-    with path.open("rb") as stream:
-        head = stream.read(4096)
-    if _GRIB_MAGIC in head or head.startswith(_NETCDF_MAGICS) or b"\0" in head:
-        return False
+        return "forecast"
+    try:
+        with path.open("rb") as stream:
+            head = stream.read(4096)
+    except OSError:
+        return "polar"  # the polar reader says why it cannot be read
+    if _GRIB_MAGIC in head or head.startswith(_NETCDF_MAGICS):
+        return "forecast"
     binary = sum(byte < 9 or 13 < byte < 32 for byte in head)
-    return binary <= max(2, len(head) // 100)
+    return "binary" if b"\0" in head or binary > max(2, len(head) // 100) else "polar"
 
 
-def _load_polar(path: Path, boat: str | None):
+def _load_polar(path: Path, boat: str | None, *, boat_option: bool = False):
+    """The polar of ``path``; ``boat_option`` tells whether the command has ``--boat`` (for the hint)."""
     from sailopt.boat import read_orc, read_polar
 
     if boat is not None:
         return read_orc(path, boat)
+    if path.suffix.lower() == ".json":
+        hint = "pick one with --boat KEY" if boat_option else f"save one with: sailopt polar {path} --boat KEY --out BOAT.pol"
+        raise UsageError(f"{path}: a JSON file holds ORC records of many boats, not one polar table: {hint} "
+                         "(KEY: sail number, type or name)")
     return read_polar(path)
 
 
@@ -909,21 +946,38 @@ def _load_boat_params(path: Path | None):
 
     if path is None:
         return BoatParams.robotic_sailboat()
-    if not path.is_file():
-        raise UsageError(f"boat parameter file not found: {path}")
+    _check_input(path, "boat parameter file")
     return BoatParams.from_file(path)
 
 
 def _load_closed_loop_gains(path: Path | None):
     """Gains of ``--gains``: the file's keys over the closed-loop defaults; None without a file."""
-    from sailopt.control import ControllerGains
     from sailopt.pipeline import PIPELINE_GAINS
+
+    return None if path is None else _load_gains(path, base=PIPELINE_GAINS)
+
+
+def _load_gains(path: Path | None, base: Any = None):
+    """Controller gains read from ``path`` over ``base`` (the defaults when None); None without a file."""
+    from sailopt.control import ControllerGains
 
     if path is None:
         return None
+    _check_input(path, "gains file")
+    try:
+        return ControllerGains.from_file(path, base=base)
+    except UnicodeDecodeError:
+        raise UsageError(f"gains file {path}: not UTF-8 text") from None
+
+
+def _check_input(path: Path, what: str) -> None:
+    """Fail unless ``path`` is a regular file, saying what it is instead."""
+    if path.is_dir():
+        raise UsageError(f"{what} {path} is a folder, not a file")
     if not path.is_file():
-        raise UsageError(f"gains file not found: {path}")
-    return ControllerGains.from_file(path, base=PIPELINE_GAINS)
+        raise UsageError(f"{what} not found: {path}")
+    if not os.access(path, os.R_OK):
+        raise UsageError(f"cannot read {what} {path}: permission denied")
 
 
 def _finite_or_none(value: float) -> float | None:

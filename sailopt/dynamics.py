@@ -348,7 +348,7 @@ class BoatParams:
 
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> BoatParams:
-        """Read a parameter set from TOML (``.toml``) or JSON (any other suffix).
+        """Read a parameter set from TOML (``.toml``) or JSON (``.json``).
 
         Keys are the field names; missing keys keep their defaults. A TOML file may put them
         at the top level or in a ``[boat]`` table.
@@ -359,21 +359,28 @@ class BoatParams:
             Unreadable or malformed file, unknown key (named in the message), or invalid value.
         """
         path = Path(path)
+        suffix = path.suffix.lower()
+        if suffix not in (".toml", ".json"):
+            raise BoatParamsError(f"{path}: unknown suffix {path.suffix!r} for boat parameters (use .toml or .json)")
         try:
             raw = path.read_bytes()
         except OSError as exc:
             raise BoatParamsError(f"{path}: cannot read boat parameters: {exc.strerror or exc}") from exc
         try:
-            if path.suffix.lower() == ".toml":
-                data = tomllib.loads(raw.decode("utf-8"))
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise BoatParamsError(f"{path}: malformed boat parameter file: not UTF-8 text") from exc
+        try:
+            if suffix == ".toml":
+                data = tomllib.loads(text)
                 if set(data) == {"boat"} and isinstance(data["boat"], dict):
                     data = data["boat"]
             else:
-                data = json.loads(raw.decode("utf-8"))
-        except (UnicodeDecodeError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+                data = json.loads(text)
+        except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
             raise BoatParamsError(f"{path}: malformed boat parameter file: {exc}") from exc
         if not isinstance(data, dict):
-            raise BoatParamsError(f"{path}: expected a table of parameters, got {type(data).__name__}")
+            raise BoatParamsError(f"{path}: expected a table of name = value parameters")
         known = {f.name for f in fields(cls)}
         for key in data:
             if key not in known:

@@ -17,8 +17,9 @@ How the work is split
   seed, so the same result): the search, the corridor stages round the route found
   (:func:`~sailopt.routing.passage.corridor_stages`) and — unless ``refine=False`` — the
   continuous refinement of :func:`~sailopt.routing.refine.refine_route`. The coarse roadmap
-  (with its land mask), polar and obstacles go to every worker once, with
-  ``client.scatter(..., broadcast=True)``. Runs that find no route for a reason of
+  (with its land mask), polar and obstacles are one task of the graph (not scattered data), so
+  the scheduler keeps them and computes them again when the workers holding them die; a worker
+  fetches them once from another. Runs that find no route for a reason of
   :data:`~sailopt.routing.passage.WIDENING_REASONS` (the roadmap's edges do not lead to a
   waypoint) are run again on one coarse roadmap of the next, larger detour of
   :data:`~sailopt.routing.passage.DETOURS`, built once for them all: the widening ``plan_route``
@@ -28,10 +29,21 @@ How the work is split
   (keyed by path, size and modification time), so a worker reads each member once and no wind
   array travels from the client. The paths must therefore be readable by the workers (a shared
   filesystem on a real cluster).
-* Each run is one task (``pure=False``) submitted with ``retries``: Dask recomputes the tasks of
-  a worker that dies mid-sweep elsewhere, and retries a task that raised unexpectedly. Expected
-  failures (a bad member file, a departure outside a member's span, no route) are caught in the
-  task and recorded in the run's ``error``, naming the file, while the other runs complete.
+* Each run is one task (``pure=False``) submitted with ``retries``: Dask retries a task that
+  raised unexpectedly. Expected failures (a bad member file, a departure outside a member's span,
+  no route) are caught in the task and recorded in the run's ``error``, naming the file, while the
+  other runs complete. Results are gathered as they finish.
+
+When workers die
+----------------
+Dask runs the tasks of a dead worker again elsewhere, or on the worker its nanny restarts (the
+roadmap task included), so the sweep ends with the table an undisturbed one gives. A run is
+*lost* when its future is cancelled (the scheduler went away), when the workers running it died
+on each of its tries (:class:`~distributed.KilledWorker`, after
+``distributed.scheduler.allowed-failures`` deaths), or when it still waits once the cluster has
+had no worker for :data:`CONNECT_TIMEOUT_S`. Then :func:`run_sweep` stops after that pass and
+raises :class:`ClusterLostError`, whose ``partial`` is the :class:`SweepResult` of the runs that
+finished, the lost ones marked ``not run: ...`` in ``error``.
 
 :mod:`dask` and :mod:`distributed` are imported inside the functions that need them, so
 ``import sailopt.sweep`` stays light.
@@ -47,6 +59,7 @@ import math
 import os
 import re
 import time as _time
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,7 +73,7 @@ from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_NODES, DEFAULT
 from sailopt.timeutil import format_utc, parse_utc
 
 if TYPE_CHECKING:
-    from distributed import Client
+    from distributed import Client, Future
 
     from sailopt.boat import Polar
     from sailopt.routing.obstacles import Obstacles
@@ -83,7 +96,13 @@ GRID_TOL_DEG = 1e-6
 """Largest difference between a member's grid axes and the roadmap forecast's, degrees."""
 
 CONNECT_TIMEOUT_S = 30.0
-"""How long to wait for a scheduler to answer and for its workers to appear, s."""
+"""How long to wait for a scheduler to answer and for workers to appear (at the start, or when all are gone), s."""
+
+_POLL_S = 0.2
+"""Interval at which the client looks for finished runs and live workers while it waits, s."""
+
+_NOT_RUN = "not run: the cluster lost its workers"
+_NOT_RUN_KILLED = "not run: its workers died on each try (KilledWorker)"
 
 LOOPBACK_HTTP = {"dashboard_address": "127.0.0.1:0"}
 """Scheduler options of the LocalCluster: its HTTP (metrics) server on a free loopback port, no dashboard."""
@@ -107,6 +126,20 @@ _ISO = re.compile(
 
 class SweepError(SailoptError, ValueError):
     """A sweep argument is malformed (duration, window, output format) or the cluster is unusable."""
+
+
+class ClusterLostError(SailoptError, RuntimeError):
+    """The cluster lost its workers before every run finished.
+
+    Attributes
+    ----------
+    partial : SweepResult
+        The runs that finished; those that did not have ``error`` ``"not run: ..."``.
+    """
+
+    def __init__(self, message: str, partial: SweepResult) -> None:
+        super().__init__(message)
+        self.partial = partial
 
 
 # ----------------------------------------------------------------------------- departures
@@ -562,29 +595,79 @@ def _connect(scheduler: str | None, workers: int | None, client: Client | None) 
             yield local
 
 
+def _identity(value: Any) -> Any:
+    """``value``, as a task: the scheduler keeps its graph and can compute it again, unlike scattered data."""
+    return value
+
+
 def _dispatch(
     dask_client: Client, shared: _Shared, runs: list[tuple[tuple[str, ...], np.datetime64]],
     keys: list[tuple[int, int]], retries: int,
 ) -> Iterator[tuple[tuple[int, int], dict[str, Any]]]:
-    """Submit one :func:`_route_run` per ``(member paths, departure)`` and yield ``(key, result)`` as they end."""
+    """Submit one :func:`_route_run` per ``(member paths, departure)`` and yield ``(key, result)`` as they end.
+
+    A lost run (see the module docstring) is yielded with its ``error`` and ``lost`` True; once the
+    cluster has had no worker for :data:`CONNECT_TIMEOUT_S`, every run still waiting is.
+    """
     from distributed import as_completed
 
-    shared_future = dask_client.scatter(shared, broadcast=True, hash=False)
+    with warnings.catch_warnings():  # the roadmap is in the graph on purpose, sent once
+        warnings.filterwarnings("ignore", message="Sending large graph", category=UserWarning)
+        shared_future = dask_client.submit(_identity, shared, pure=False)
     pending = {
         dask_client.submit(_route_run, shared_future, paths, float(depart.astype(np.int64)),
                            pure=False, retries=retries): key
         for (paths, depart), key in zip(runs, keys)
     }
+    finished = as_completed(list(pending))
+    seen_worker = _time.monotonic()
     try:
-        for future in as_completed(list(pending)):
-            key = pending.pop(future)  # dropping the last reference releases the result on the cluster
-            if future.status == "error":
-                exc = future.exception()
-                yield key, {"error": f"{type(exc).__name__}: {exc}"}
-            else:
-                yield key, future.result()
+        while not finished.is_empty():
+            batch = finished.next_batch(block=False)
+            for future in batch:
+                out = _outcome(future)
+                if out is None:
+                    finished.add(future)
+                else:
+                    yield pending.pop(future), out  # dropping the last reference releases the result on the cluster
+            if not batch:
+                if _has_workers(dask_client):
+                    seen_worker = _time.monotonic()
+                elif _time.monotonic() - seen_worker > CONNECT_TIMEOUT_S:
+                    break
+                _time.sleep(_POLL_S)
+        for key in pending.values():
+            yield key, {"error": _NOT_RUN, "lost": True}
     finally:
-        dask_client.cancel([*pending, shared_future])
+        if dask_client.status == "running":  # a closed client has cancelled them already
+            dask_client.cancel([*pending, shared_future])
+
+
+def _outcome(future: Future) -> dict[str, Any] | None:
+    """A done run's result, its error, or a lost run; None when its result died with its worker (it is computed again)."""
+    from distributed import KilledWorker
+
+    if future.status in ("pending", "lost"):
+        return None
+    if future.status == "finished":
+        try:
+            return future.result(timeout=CONNECT_TIMEOUT_S)
+        except TimeoutError:
+            return None
+    if future.status == "cancelled":
+        return {"error": _NOT_RUN, "lost": True}
+    exc = future.exception()
+    if isinstance(exc, KilledWorker):
+        return {"error": _NOT_RUN_KILLED, "lost": True}
+    return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def _has_workers(dask_client: Client) -> bool:
+    """Whether the scheduler has a worker (False when it does not answer or the client is closed)."""
+    try:
+        return dask_client.status == "running" and bool(dask_client.nthreads())
+    except OSError:
+        return False
 
 
 def run_sweep(
@@ -642,7 +725,8 @@ def run_sweep(
         thread each when ``refine`` is on: the refinement's IPOPT solver is not known to be
         thread-safe.
     retries : int
-        Times Dask re-runs a task that raised an unexpected exception.
+        Times Dask re-runs a task that raised an unexpected exception (a worker's death is not
+        counted here: Dask runs its tasks again elsewhere).
     progress : callable, optional
         ``progress(done, total)`` on the client as runs complete.
 
@@ -654,6 +738,9 @@ def run_sweep(
     ------
     SweepError
         Bad window or interval, both ``scheduler`` and ``client``, unreachable scheduler.
+    ClusterLostError
+        Some runs did not finish because the cluster lost its workers; ``partial`` holds the
+        others (see the module docstring).
     OutOfDomainError
         A departure of the window is outside the forecast's span.
     WeatherDataError
@@ -714,11 +801,14 @@ def run_sweep(
             for job, out in _dispatch(dask_client, shared, [(member_paths[m], departs[d]) for m, d in todo],
                                       todo, retries):
                 results[job] = out
+                if out.get("lost"):
+                    continue
                 done += 1
                 if progress is not None:
                     progress(done, total)
+            lost = sum(bool(results[job].get("lost")) for job in todo)
             todo = [job for job in todo if results[job].get("widen")]
-            if not todo or wider is None:
+            if lost or not todo or wider is None:
                 break
             _LOG.warning("%d run(s) found no route with paths up to %.1f x each leg; widening the roadmap's "
                          "region to %.1f x for them", len(todo), 1 + detour, 1 + wider)
@@ -744,10 +834,15 @@ def run_sweep(
          "tacks": "Int64", "gybes": "Int64", "graph_duration_s": float, "error": object})
     table = table.sort_values(["depart"], kind="stable").reset_index(drop=True)
     table["error"] = table["error"].where(table["error"].notna(), None)
-    for label, group in table[table["error"].notna()].groupby("member", sort=False):
+    failed = table["error"].notna() & ~table["error"].isin([_NOT_RUN, _NOT_RUN_KILLED])  # lost: said once, by the error
+    for label, group in table[failed].groupby("member", sort=False):
         _LOG.warning("member %s: %d of %d runs failed: %s", label, len(group), departs.size, group["error"].iloc[0])
-    return SweepResult(runs=table, roadmap=roadmap_stats, workers=n_workers,
-                       timings_s={"roadmap": roadmap_s, "sweep": sweep_s, "total": _time.perf_counter() - t_begin})
+    result = SweepResult(runs=table, roadmap=roadmap_stats, workers=n_workers,
+                         timings_s={"roadmap": roadmap_s, "sweep": sweep_s, "total": _time.perf_counter() - t_begin})
+    if lost:
+        raise ClusterLostError(f"the dask cluster lost its workers: {lost} of {len(jobs)} runs did not finish",
+                               result)
+    return result
 
 
 def _path_tuple(paths: PathArg | Sequence[PathArg]) -> tuple[str, ...]:

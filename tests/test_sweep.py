@@ -1,15 +1,18 @@
-"""Departure and ensemble sweeps on Dask: equality with plan_route, failures, a killed worker, a real cluster."""
+"""Departure and ensemble sweeps on Dask: equality with plan_route, failures, a real cluster.
+
+Workers that die: test_sweep_faults.py.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import logging
-import os
-import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -42,11 +45,6 @@ SAMPLE = REPO / "weather_samples" / "gfs-synthetic-biscay-0p25.grb2"
 POINTS = [(46.0, -6.0), (45.2, -7.5)]
 NODES = 300
 WINDOW = {"depart_from": "2026-01-15T00:00Z", "depart_to": "2026-01-16T00:00Z", "every": "12h"}
-
-# a longer passage on a denser roadmap, so that runs last long enough to kill a worker mid-sweep
-KILL_POINTS = [(46.5, -5.0), (44.5, -8.0)]
-KILL_NODES = 2000
-KILL_WINDOW = {"depart_from": "2026-01-15T00:00Z", "depart_to": "2026-01-17T18:00Z", "every": "3h"}
 
 CLUSTER_TIMEOUT_S = 60.0
 
@@ -131,7 +129,7 @@ def client():
     """An in-process LocalCluster with one single-thread worker: cheap to start in every xdist worker.
 
     One thread, so that no two refinements (IPOPT) run at once in this process; the tests with
-    worker processes are the killed-worker and the scheduler/worker ones.
+    worker processes are the scheduler/worker one and those of test_sweep_faults.py.
     """
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
                                   scheduler_kwargs=LOOPBACK_HTTP) as cluster, distributed.Client(cluster) as client:
@@ -296,56 +294,35 @@ def test_argument_errors(client, polar, monkeypatch) -> None:
     assert time.perf_counter() - started < 20.0
 
 
-# ----------------------------------------------------------------------------- worker processes
+# ----------------------------------------------------------------------------- dask processes
 
 
-def test_killed_worker_loses_no_result(client, polar) -> None:
-    reference = run_sweep(SAMPLE, polar, KILL_POINTS, nodes=KILL_NODES, refine=False, client=client, **KILL_WINDOW)
-    assert reference.runs["error"].isna().all()
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None, scheduler_kwargs=LOOPBACK_HTTP) as cluster, \
-            distributed.Client(cluster) as own:
-        pids = own.run(os.getpid)
-        killed: dict[str, int] = {}
+@contextlib.contextmanager
+def dask_processes(folder: Path, *worker_options: str) -> Iterator[tuple[str, subprocess.Popen]]:
+    """``dask scheduler`` and one single-thread ``dask worker`` on 127.0.0.1, started in ``folder``.
 
-        def kill_a_busy_worker(done: int, total: int) -> None:
-            if killed:
-                return
-            busy = {address: len(keys) for address, keys in own.processing().items() if keys}
-            address = max(busy, key=busy.get)
-            killed[address] = busy[address]
-            os.kill(pids[address], signal.SIGKILL)
-
-        result = run_sweep(SAMPLE, polar, KILL_POINTS, nodes=KILL_NODES, refine=False, client=own,
-                           progress=kill_a_busy_worker, **KILL_WINDOW)
-        (address, in_flight), = killed.items()
-        assert in_flight >= 1
-        assert pids[address] not in own.run(os.getpid).values()
-    assert result.runs["error"].isna().all()
-    pd.testing.assert_frame_equal(result.runs, reference.runs)
-
-
-@pytest.fixture
-def loopback_scheduler(tmp_path):
-    """``dask scheduler`` and ``dask worker`` processes on 127.0.0.1; yields the scheduler address."""
-    scheduler_file = tmp_path / "scheduler.json"
-    log = open(tmp_path / "dask.log", "wb")  # noqa: SIM115 - closed below
+    Yields the scheduler address and the worker process once the worker has joined.
+    """
+    scheduler_file = folder / "scheduler.json"
+    log = open(folder / "dask.log", "wb")  # noqa: SIM115 - closed below
     dask = [sys.executable, "-m", "dask"]
     procs = [subprocess.Popen([*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                               "--scheduler-file", str(scheduler_file)], cwd=tmp_path, stdout=log, stderr=log)]
+                               "--scheduler-file", str(scheduler_file)], cwd=folder, stdout=log, stderr=log)]
     try:
         deadline = time.monotonic() + CLUSTER_TIMEOUT_S
         while not scheduler_file.is_file() or not scheduler_file.read_text().strip().endswith("}"):
             if time.monotonic() > deadline or procs[0].poll() is not None:
-                pytest.fail(f"dask scheduler did not start: {(tmp_path / 'dask.log').read_text()[-2000:]}")
+                pytest.fail(f"dask scheduler did not start: {(folder / 'dask.log').read_text()[-2000:]}")
             time.sleep(0.1)
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
-        procs.append(subprocess.Popen([*dask, "worker", address, "--host", "127.0.0.1", "--nworkers", "1",
-                                       "--nthreads", "1", "--no-dashboard", "--death-timeout", "60",
-                                       "--local-directory", str(tmp_path / "worker")],
-                                      cwd=tmp_path, stdout=log, stderr=log))
-        yield address
+        procs.append(subprocess.Popen([*dask, "worker", address, "--host", "127.0.0.1", "--nthreads", "1",
+                                       "--no-dashboard", "--death-timeout", "60", *worker_options,
+                                       "--local-directory", str(folder / "worker")],
+                                      cwd=folder, stdout=log, stderr=log))
+        with distributed.Client(address, timeout=CLUSTER_TIMEOUT_S) as probe:
+            probe.wait_for_workers(1, timeout=CLUSTER_TIMEOUT_S)
+        yield address, procs[1]
     finally:
         for proc in reversed(procs):
             proc.terminate()
@@ -355,6 +332,13 @@ def loopback_scheduler(tmp_path):
                 proc.kill()
                 proc.wait(timeout=10)
         log.close()
+
+
+@pytest.fixture
+def loopback_scheduler(tmp_path):
+    """A scheduler and a worker (with its nanny) in processes on 127.0.0.1; yields the scheduler address."""
+    with dask_processes(tmp_path, "--nworkers", "1") as (address, _):
+        yield address
 
 
 def test_sweep_through_dask_scheduler_and_worker(loopback_scheduler, sweep, members, polar) -> None:

@@ -40,6 +40,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import numbers
 import os
 import re
 from collections.abc import Mapping
@@ -203,16 +204,23 @@ def polar_from_orc(record: Mapping) -> Polar:
         If the record lacks a field, or its numbers are inconsistent.
     """
     label = _orc_label(record)
-    try:
-        vpp = record["vpp"]
-        tws = np.array(vpp["speeds"], dtype=float)
-        angles = np.array(vpp["angles"], dtype=float)
-        table = np.array([vpp[_orc_angle_key(vpp, a)] for a in vpp["angles"]], dtype=float)
-        extra = np.array([vpp[k] for k in ("beat_angle", "beat_vmg", "run_angle", "run_vmg")], dtype=float)
-    except (KeyError, TypeError, ValueError, IndexError) as exc:
-        raise PolarError(f"ORC record {label}: missing or malformed vpp field: {exc!r}") from exc
-    if table.shape != (angles.size, tws.size) or extra.shape != (4, tws.size):
-        raise PolarError(f"ORC record {label}: vpp lists do not match {tws.size} speeds x {angles.size} angles")
+    vpp = record.get("vpp")
+    if not isinstance(vpp, Mapping):
+        raise PolarError(f"ORC record {label}: no 'vpp' table")
+    tws = _orc_list(vpp, "speeds", label)
+    angles = _orc_list(vpp, "angles", label)
+    if tws.size < 1 or np.any(tws <= 0) or np.any(np.diff(tws) <= 0):
+        raise PolarError(f"ORC record {label}: vpp speeds must be wind speeds > 0 kn, strictly increasing")
+    if angles.size < 1 or np.any(angles < 0) or np.any(angles > 180):
+        raise PolarError(f"ORC record {label}: vpp angles must lie within [0, 180] degrees")
+    keys = [_orc_angle_key(vpp, a) for a in vpp["angles"]]
+    columns = {key: _orc_list(vpp, key, label) for key in (*keys, "beat_angle", "beat_vmg", "run_angle", "run_vmg")}
+    short = next((key for key, values in columns.items() if values.size != tws.size), None)
+    if short is not None:
+        raise PolarError(
+            f"ORC record {label}: vpp list '{short}' has {columns[short].size} values for {tws.size} speeds")
+    table = np.array([columns[key] for key in keys])
+    extra = np.array([columns[key] for key in ("beat_angle", "beat_vmg", "run_angle", "run_vmg")])
     finite = np.all(np.isfinite(table)) and np.all(np.isfinite(extra))
     if not finite or np.any(table < 0) or np.any(extra[[1, 3]] < 0):
         raise PolarError(f"ORC record {label}: speeds must be finite and >= 0")
@@ -261,7 +269,9 @@ def read_orc(path: str | os.PathLike, key: str) -> Polar:
         records = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise PolarError(f"{path}: cannot read ORC file: {exc.strerror or exc}") from exc
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise PolarError(f"{path}: not a JSON file (not UTF-8 text)") from exc
+    except json.JSONDecodeError as exc:
         raise PolarError(f"{path}: not a JSON file: {exc}") from exc
     if not isinstance(records, list) or not all(isinstance(r, Mapping) for r in records):
         raise PolarError(f"{path}: expected a JSON list of ORC records")
@@ -272,7 +282,11 @@ def read_orc(path: str | os.PathLike, key: str) -> Polar:
     if len(matches) > 1:
         examples = ", ".join(_orc_label(r) for r in matches[:5])
         raise PolarError(f"{path}: {len(matches)} ORC records match {key!r} (e.g. {examples}); use a sail number")
-    return dataclasses.replace(polar_from_orc(matches[0]), source=f"{path} [{_orc_label(matches[0])}]")
+    try:
+        polar = polar_from_orc(matches[0])
+    except PolarError as exc:
+        raise PolarError(f"{path}: {exc}") from exc
+    return dataclasses.replace(polar, source=f"{path} [{_orc_label(matches[0])}]")
 
 
 @functools.cache
@@ -426,6 +440,17 @@ def _fill_line(x: np.ndarray, values: np.ndarray) -> None:
     if known.any():
         blank = ~known & (x > x[known][0]) & (x < x[known][-1])
         values[blank] = np.interp(x[blank], x[known], values[known])
+
+
+def _orc_list(vpp: Mapping, key: str, label: str) -> np.ndarray:
+    """The vpp list ``key`` as floats; PolarError naming the record and the key if absent or not numbers."""
+    if key not in vpp:
+        raise PolarError(f"ORC record {label}: no vpp list '{key}'")
+    values = vpp[key].tolist() if isinstance(vpp[key], np.ndarray) else vpp[key]
+    if not isinstance(values, list | tuple) or not all(
+            isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values):
+        raise PolarError(f"ORC record {label}: vpp '{key}' must be a list of numbers")
+    return np.array(values, dtype=float)
 
 
 def _orc_angle_key(vpp: Mapping, angle: float) -> str:

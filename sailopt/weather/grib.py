@@ -30,6 +30,7 @@ Decisions
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 import mmap
 import os
@@ -44,6 +45,7 @@ import numpy as np
 import xarray as xr
 
 from sailopt.errors import WeatherDataError
+from sailopt.timeutil import format_utc
 from sailopt.units import KNOT_MS
 from sailopt.weather.windfield import WindField
 
@@ -157,6 +159,7 @@ def _scan_grib(path: Path) -> tuple[list[_Message], dict[str, Any], set[str]]:
     names: set[str] = set()
     spans: set[tuple[int, int]] = set()
     count = 0
+    _check_grib2_sections(path)
     eccodes.codes_grib_multi_support_on()
     try:
         with open(path, "rb") as stream:
@@ -173,10 +176,12 @@ def _scan_grib(path: Path) -> tuple[list[_Message], dict[str, Any], set[str]]:
                 # multi-field mode keeps per-stream state that would otherwise leak into the next file
                 eccodes.codes_grib_multi_support_reset_file(stream)
     except OSError as exc:
-        raise WeatherDataError(f"{path}: cannot read ({exc})") from exc
+        raise WeatherDataError(f"{path}: cannot read: {exc.strerror or exc}") from exc
     except Exception as exc:  # eccodes raises GribInternalError subclasses, EOFError...
+        logger.debug("%s: eccodes stopped after %d message(s): %r", path, count, exc)
         raise WeatherDataError(
-            f"{path}: corrupt or truncated GRIB after {count} message(s) ({type(exc).__name__}: {exc})"
+            f"{path}: corrupt or truncated GRIB: message {count + 1} is unreadable ({exc}) "
+            f"after {count} readable message(s)"
         ) from exc
     finally:
         eccodes.codes_grib_multi_support_off()
@@ -189,6 +194,42 @@ def _scan_grib(path: Path) -> tuple[list[_Message], dict[str, Any], set[str]]:
             f"holding {', '.join(sorted(names))}"
         )
     return winds, meta, names
+
+
+def _check_grib2_sections(path: Path) -> None:
+    """Fail on a GRIB2 message whose sections do not add up to its length, or that is cut short.
+
+    In multi-field mode eccodes kills the interpreter (a segmentation fault, not an exception)
+    when it releases such a message, so this walk over the section lengths comes first. It stops
+    at the first GRIB1 message (which has no multi-field form) and leaves bytes between messages
+    to :func:`_check_coverage`.
+    """
+    try:
+        with open(path, "rb") as stream:
+            if os.fstat(stream.fileno()).st_size == 0:
+                return
+            with mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) as data:
+                start, index = data.find(b"GRIB"), 0
+                while start >= 0:
+                    index += 1
+                    if start + 16 > len(data) or data[start + 7] != 2:
+                        return  # cut inside section 0, or not GRIB2: eccodes tells
+                    end = start + int.from_bytes(data[start + 8:start + 16], "big")
+                    if end > len(data):
+                        raise WeatherDataError(f"{path}: corrupt or truncated GRIB: message {index} (at byte {start}) "
+                                               f"is cut short, after {index - 1} complete message(s)")
+                    position = start + 16
+                    while position < end - 4:
+                        length = int.from_bytes(data[position:position + 4], "big")
+                        if length < 5:
+                            break
+                        position += length
+                    if position != end - 4 or data[end - 4:end] != b"7777":
+                        raise WeatherDataError(f"{path}: corrupt GRIB: the sections of message {index} (at byte "
+                                               f"{start}) do not add up to its length")
+                    start = data.find(b"GRIB", end)
+    except OSError as exc:
+        raise WeatherDataError(f"{path}: cannot read: {exc.strerror or exc}") from exc
 
 
 def _check_coverage(path: Path, spans: set[tuple[int, int]], count: int) -> None:
@@ -244,7 +285,7 @@ def _check_messages(path: Path, winds: list[_Message], member: int | None) -> tu
         only_v = sorted(set(steps["10v"]) - set(steps["10u"]))
         raise WeatherDataError(
             f"{path}: inconsistent steps between u and v: {len(steps['10u'])} 10u and {len(steps['10v'])} 10v "
-            f"messages; 10u only at {[str(t) for t in only_u[:3]]}, 10v only at {[str(t) for t in only_v[:3]]}"
+            f"messages; 10u only at {_times(only_u)}, 10v only at {_times(only_v)}"
         )
     grids = {m.grid for m in winds}
     if len(grids) > 1:
@@ -255,6 +296,12 @@ def _check_messages(path: Path, winds: list[_Message], member: int | None) -> tu
     if grid[9]:
         raise WeatherDataError(f"{path}: unsupported scanning mode (j points consecutive)")
     return winds, grid
+
+
+def _times(times: Sequence[np.datetime64]) -> str:
+    """The first few of ``times`` for a message."""
+    shown = ", ".join(format_utc(t) for t in times[:3])
+    return (shown + (", ..." if len(times) > 3 else "")) or "none"
 
 
 def _grid_axes(grid: tuple[Any, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -281,18 +328,19 @@ def _read_grib(path: Path, member: int | None) -> _Part:
             path, engine="cfgrib", decode_timedelta=True,
             backend_kwargs={"filter_by_keys": keys, "indexpath": ""},
         ) as ds:
-            missing = [name for name in ("u10", "v10") if name not in ds.data_vars]
+            missing = [short for short, name in (("10u", "u10"), ("10v", "v10")) if name not in ds.data_vars]
             if missing:
                 raise WeatherDataError(
-                    f"{path}: inconsistent steps/grid: cfgrib could not build {missing} "
-                    f"(variables found: {sorted(ds.data_vars)})"
+                    f"{path}: inconsistent steps or grid: the {' and '.join(missing)} messages do not "
+                    f"form one time series on one grid"
                 )
             u, valid = _cube(ds["u10"], ds)
             v, _ = _cube(ds["v10"], ds)
     except WeatherDataError:
         raise
     except Exception as exc:  # cfgrib/eccodes/xarray raise assorted types
-        raise WeatherDataError(f"{path}: cfgrib failed to read 10 m wind ({type(exc).__name__}: {exc})") from exc
+        logger.debug("%s: cfgrib failed: %r", path, exc)
+        raise WeatherDataError(f"{path}: cannot decode the 10 m wind messages (corrupt GRIB data?)") from exc
     nj, ni = grid[2], grid[1]
     if u.shape[1:] != (nj, ni):
         raise WeatherDataError(f"{path}: inconsistent grid: cfgrib shape {u.shape[1:]}, GRIB keys Nj×Ni = {nj}×{ni}")
@@ -300,8 +348,8 @@ def _read_grib(path: Path, member: int | None) -> _Part:
     valid, u, v = valid[order], u[order], v[order]
     if valid.shape != expected.shape or np.any(valid != expected):
         raise WeatherDataError(
-            f"{path}: inconsistent steps: eccodes counts {expected.size} 10 m wind steps, "
-            f"cfgrib returned {valid.size}"
+            f"{path}: inconsistent steps: the file lists {expected.size} 10 m wind steps "
+            f"but {valid.size} could be decoded"
         )
     _check_values(str(path), valid, u, v)
     runs = sorted({m.run_time for m in winds})
@@ -339,7 +387,7 @@ def _check_values(source: str, time: np.ndarray, u: np.ndarray, v: np.ndarray) -
         missing = np.isnan(arr).reshape(arr.shape[0], -1)
         empty = np.flatnonzero(missing.all(axis=1))
         if empty.size:
-            raise WeatherDataError(f"{source}: {name} is missing (NaN-only) at {time[empty[0]]}")
+            raise WeatherDataError(f"{source}: {name} wind is missing (NaN-only) at {format_utc(time[empty[0]])}")
         if missing.any():
             logger.warning("%s: %s has %d missing values", source, name, int(missing.sum()))
         peak = float(np.nanmax(np.abs(arr)))
@@ -358,9 +406,11 @@ def _read_netcdf(path: Path, member: int | None, hdf5: bool) -> _Part:
             return _netcdf_part(path, ds.load(), member)
     except WeatherDataError:
         raise
-    except Exception as exc:  # backends raise assorted types
-        hint = "; netCDF4/HDF5 files need the h5netcdf or netCDF4 package" if hdf5 else ""
-        raise WeatherDataError(f"{path}: unreadable netCDF ({type(exc).__name__}: {exc}){hint}") from exc
+    except Exception as exc:  # backends raise assorted types, with messages about their internals
+        logger.debug("%s: netCDF backend failed: %r", path, exc)
+        missing_backend = hdf5 and not any(importlib.util.find_spec(name) for name in ("h5netcdf", "netCDF4"))
+        hint = ": netCDF4/HDF5 files need the h5netcdf or netCDF4 package" if missing_backend else " (corrupt or truncated?)"
+        raise WeatherDataError(f"{path}: unreadable netCDF{hint}") from exc
 
 
 def _pick(names: Sequence[str], candidates: tuple[str, ...], path: Path, what: str) -> str:
@@ -396,7 +446,8 @@ def _netcdf_part(path: Path, ds: xr.Dataset, member: int | None) -> _Part:
             var = var.expand_dims(time_name)
         var = var.squeeze([d for d in var.dims if d not in (time_name, lat_name, lon_name)])
         if set(var.dims) != {time_name, lat_name, lon_name}:
-            raise WeatherDataError(f"{path}: {name} has dimensions {var.dims}, expected time, latitude, longitude")
+            raise WeatherDataError(
+                f"{path}: {name} has dimensions {', '.join(map(str, var.dims))}, expected time, latitude, longitude")
         units = str(var.attrs.get("units", "m s-1")).strip()
         scale = 1.0 if units in _MS_UNITS else KNOT_MS if units.lower() in _KNOT_UNITS else None
         if scale is None:
@@ -424,7 +475,7 @@ def _read_file(path: Path, member: int | None) -> _Part:
         with open(path, "rb") as stream:
             head = stream.read(4)
     except OSError as exc:
-        raise WeatherDataError(f"{path}: cannot read ({exc})") from exc
+        raise WeatherDataError(f"{path}: cannot read: {exc.strerror or exc}") from exc
     if head.startswith(_NETCDF_MAGIC):
         return _read_netcdf(path, member, hdf5=head == _NETCDF_MAGIC[-1])
     return _read_grib(path, member)
@@ -445,8 +496,11 @@ def _combine(parts: list[_Part]) -> WindField:
     owner: dict[np.datetime64, str] = {}
     for part in parts:
         for t in part.time:
+            if t in owner and owner[t] == part.path:
+                raise WeatherDataError(f"{part.path}: inconsistent steps: valid time {format_utc(t)} appears twice")
             if t in owner:
-                raise WeatherDataError(f"inconsistent steps: valid time {t} in both {owner[t]} and {part.path}")
+                raise WeatherDataError(
+                    f"inconsistent steps: valid time {format_utc(t)} in both {owner[t]} and {part.path}")
             owner[t] = part.path
     runs = sorted({p.run_time for p in parts if p.run_time is not None})
     if len(runs) > 1:
@@ -456,16 +510,19 @@ def _combine(parts: list[_Part]) -> WindField:
         if len(values) > 1:
             logger.warning("files differ in %s: %s; keeping %r", attr, sorted(map(str, values)), getattr(first, attr))
     editions = {p.edition for p in parts}
-    return WindField.from_arrays(
-        first.lat, first.lon,
-        np.concatenate([p.time for p in parts]),
-        np.concatenate([p.u for p in parts]),
-        np.concatenate([p.v for p in parts]),
-        run_time=runs[0] if runs else None,
-        centre=first.centre, centre_description=first.centre_description, model=first.model,
-        edition=editions.pop() if len(editions) == 1 else None,
-        sources=tuple(p.path for p in parts),
-    )
+    try:
+        return WindField.from_arrays(
+            first.lat, first.lon,
+            np.concatenate([p.time for p in parts]),
+            np.concatenate([p.u for p in parts]),
+            np.concatenate([p.v for p in parts]),
+            run_time=runs[0] if runs else None,
+            centre=first.centre, centre_description=first.centre_description, model=first.model,
+            edition=editions.pop() if len(editions) == 1 else None,
+            sources=tuple(p.path for p in parts),
+        )
+    except WeatherDataError as exc:  # the axes are the first file's (the others match them)
+        raise WeatherDataError(f"{first.path}: {exc}") from None
 
 
 def open_forecast(paths: PathArg | Sequence[PathArg], *, member: int | None = None) -> WindField:

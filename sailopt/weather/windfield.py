@@ -78,8 +78,10 @@ def to_epoch_seconds(time: Any) -> np.ndarray:
 
 def _regular_axis(values: np.ndarray, name: str) -> np.ndarray:
     """Check a strictly ascending, regularly spaced axis and return it exactly regular."""
-    if values.ndim != 1 or values.size < 2:
-        raise WeatherDataError(f"{name} must be a 1-D axis with at least 2 values, got shape {values.shape}")
+    if values.ndim != 1:
+        raise WeatherDataError(f"{name} must be a 1-D axis, got {values.ndim} dimensions")
+    if values.size < 2:
+        raise WeatherDataError(f"{name} axis must hold at least 2 values, got {values.size}")
     if not np.all(np.isfinite(values)):
         raise WeatherDataError(f"{name} contains non-finite values")
     diffs = np.diff(values)
