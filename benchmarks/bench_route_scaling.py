@@ -14,7 +14,8 @@ Vincent to off Grenada, real land) runs in-process on a synthetic trade-wind fie
 wave of ±2 m/s (no GRIB of that size is shipped).
 
 Run: ``python benchmarks/bench_route_scaling.py [--only 50 1000] [--markdown docs/tables/route_scaling.md]
-[--readme README.md]``
+[--readme README.md] [--keep-from docs/tables/route_scaling.md]`` (``--keep-from``: the passages not run
+keep their rows from that earlier table, marked "earlier run").
 """
 
 from __future__ import annotations
@@ -120,6 +121,7 @@ def main(argv=None) -> int:
     parser.add_argument("--only", type=int, nargs="+", help="nominal lengths to run (nm; 3000 = synthetic)")
     parser.add_argument("--markdown", type=Path, help="write the table here")
     parser.add_argument("--readme", type=Path, help="also put the table in this README's route_scaling block")
+    parser.add_argument("--keep-from", type=Path, help="earlier table whose rows the passages not run keep")
     args = parser.parse_args(argv)
     wanted = set(args.only or [*PASSAGES, 3000])
     polar = read_polar(POLAR) if POLAR.is_file() else None
@@ -146,11 +148,25 @@ def main(argv=None) -> int:
     title = (f"Default `sailopt route` (--nodes {DEFAULT_NODES}) against passage length, {os.cpu_count()} CPUs; "
              f"Class 40, no manoeuvre cost; ETA sailed by the fine-step check. `bench_route_scaling.py`:")
     lines = [title, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    if args.keep_from:
+        rows = merge_earlier(rows, args.keep_from.read_text(encoding="utf-8"))
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     emit_table("\n".join(lines) + "\n", args.markdown)
     if args.readme:
         write_readme_block(args.readme, "route_scaling", "\n".join(lines[2:]))
     return 0
+
+
+def merge_earlier(rows: list[list[str]], earlier: str) -> list[list[str]]:
+    """``rows`` plus the rows of the ``earlier`` table's passages not among them, in passage order."""
+    names = [name for name, _, _ in PASSAGES.values()] + [SYNTHETIC[0]]
+    done = {row[0]: row for row in rows}
+    for line in earlier.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        name = cells[0].removesuffix(" (earlier run)")
+        if name in names and name not in done:
+            done[name] = [f"{name} (earlier run)", *cells[1:]]
+    return [done[name] for name in names if name in done]
 
 
 def measure(name, start, goal, wind, polar, route, whole_process: bool = True) -> list[str]:
