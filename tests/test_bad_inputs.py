@@ -312,6 +312,15 @@ def _long_section(message: bytes, number: int = 4) -> bytes:
     return bytes(data)
 
 
+def _packed_bits(message: bytes, bits: int) -> bytes:
+    """A GRIB2 message whose values claim ``bits`` bits each (section 5, octet 20): eccodes aborts above 64."""
+    data, position = bytearray(message), 16
+    while data[position + 4] != 5:
+        position += int.from_bytes(data[position:position + 4], "big")
+    data[position + 19] = bits
+    return bytes(data)
+
+
 def _edited_grib(edit, count: int = 4):
     """The sample's first ``count`` messages, each passed through ``edit(handle)`` (eccodes keys)."""
     def make() -> bytes:
@@ -427,6 +436,7 @@ FORECASTS = [
     ("grib-header-then-garbage", _raw(".grb2", lambda: b"GRIB" + _garbage()), "corrupt or truncated"),
     ("grib-bad-message-inside", _messages(lambda m: [*m[:4], b"GRIB" + bytes(200), *m[4:8]]), "corrupt"),
     ("grib-section-too-long", _messages(lambda m: [m[0], _long_section(m[1]), *m[2:4]]), "do not add up"),
+    ("grib-93-bit-values", _messages(lambda m: [m[0], _packed_bits(m[1], 93), *m[2:4]]), "93 bits"),
     ("grib-no-wind", _edited_grib(_set(parameterCategory=0, parameterNumber=0, level=2)), "no 10 m wind"),
     ("grib-wind-at-100m", _edited_grib(_set(level=100)), "no 10 m wind"),
     ("grib-u-only", _messages(lambda m: m[0:8:2]), "between u and v"),

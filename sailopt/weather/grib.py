@@ -196,8 +196,13 @@ def _scan_grib(path: Path) -> tuple[list[_Message], dict[str, Any], set[str]]:
     return winds, meta, names
 
 
+_MAX_PACKED_BITS = 64
+"""Largest number of bits per packed value (section 5, octet 20) eccodes decodes; above it, it aborts."""
+
+
 def _check_grib2_sections(path: Path) -> None:
-    """Fail on a GRIB2 message whose sections do not add up to its length, or that is cut short.
+    """Fail on a GRIB2 message whose sections do not add up to its length, that is cut short, or
+    whose values are packed in more bits than eccodes can decode.
 
     In multi-field mode eccodes kills the interpreter (a segmentation fault, not an exception)
     when it releases such a message, so this walk over the section lengths comes first. It stops
@@ -223,6 +228,10 @@ def _check_grib2_sections(path: Path) -> None:
                         length = int.from_bytes(data[position:position + 4], "big")
                         if length < 5:
                             break
+                        if data[position + 4] == 5 and length >= 20 and data[position + 19] > _MAX_PACKED_BITS:
+                            raise WeatherDataError(f"{path}: corrupt GRIB: message {index} (at byte {start}) packs "
+                                                   f"its values in {data[position + 19]} bits (at most "
+                                                   f"{_MAX_PACKED_BITS})")
                         position += length
                     if position != end - 4 or data[end - 4:end] != b"7777":
                         raise WeatherDataError(f"{path}: corrupt GRIB: the sections of message {index} (at byte "
