@@ -7,8 +7,10 @@ downwind (distance / downwind VMG + one gybe, or straight at 180° if faster) an
 (roadmap + search + refinement) after a warm-up run (numba compilation excluded). Same cases as
 ``tests/test_route_quality.py``.
 
-Run: ``python benchmarks/bench_route_quality.py [--nodes 500 1000 2000 5000] [--seeds 3]``
-(the Class 40 polar comes from the shared data and is skipped without it).
+Run: ``python benchmarks/bench_route_quality.py [--nodes 500 1000 2000 5000] [--seeds 3]
+[--markdown docs/tables/route_quality.md]`` (the Class 40 polar comes from the shared data and is
+skipped without it). Prints a markdown table: gap to the optimum per case, mean (worst) over the
+seeds, mean edges and wall time per route.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from report import emit_table
 
 from sailopt.boat import read_polar, robotic_sailboat_polar
 from sailopt.geo import distance_m
@@ -55,6 +58,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, nargs="+", default=[500, 1000, 2000, 5000])
     parser.add_argument("--seeds", type=int, default=3, help="seeds per size; the table shows mean and worst gap")
+    parser.add_argument("--markdown", type=Path, help="also write the table to this file")
     args = parser.parse_args(argv)
     wind = WindField.uniform(TWS, 0.0, lat_range=(28.0, 42.0), lon_range=(320.0, 335.0),
                              time_range=(np.datetime64("2026-01-01"), np.datetime64("2026-03-01")))
@@ -65,14 +69,17 @@ def main(argv=None) -> int:
     else:
         print(f"(Class_40 skipped: {class40} not found)")
     plan_route(wind, polars[0][1], [START, GOALS["reach"]], "2026-01-10", nodes=200)  # warm-up (numba)
-    print(f"uniform wind {TWS} m/s from N, 100 nm legs from {START}, tack {TACK:g} s / gybe {GYBE:g} s; "
-          f"gap = duration / analytic optimum - 1, mean (worst) over {args.seeds} seeds")
-    header = f"{'polar':9s} {'nodes':>6s} {'edges':>9s} | " + " | ".join(f"{c:^19s}" for c in GOALS) + " | wall s"
-    print(header)
-    print("-" * len(header))
+    lines = [
+        (f"Gap to the analytic optimum (`bench_route_quality.py`): uniform {TWS:g} m/s wind from the north, 100 nm "
+         f"legs from {START[0]:g}N {-START[1]:g}W, tack {TACK:g} s / gybe {GYBE:g} s, refinement on; gap = "
+         f"duration / optimum − 1, mean (worst) over {args.seeds} seeds; edges and wall time per route (mean):"),
+        "",
+        "| polar | nodes | edges | " + " | ".join(GOALS) + " | wall s |",
+        "|---|---|---|" + "---|" * len(GOALS) + "---|",
+    ]
     for pname, polar in polars:
         best = {c: optimum_s(polar, c) for c in GOALS}
-        print(f"{pname:9s} {'optimum':>6s} {'':>9s} | " + " | ".join(f"{best[c] / 3600:^17.3f}h " for c in GOALS) + " |")
+        lines.append(f"| {pname} | optimum | | " + " | ".join(f"{best[c] / 3600:.3f} h" for c in GOALS) + " | |")
         for nodes in args.nodes:
             gaps = {c: [] for c in GOALS}
             walls, edges = [], []
@@ -84,8 +91,10 @@ def main(argv=None) -> int:
                     walls.append(time.perf_counter() - t0)
                     edges.append(plan.roadmap.stats.n_edges)
                     gaps[case].append(plan.route.duration_s / best[case] - 1.0)
-            cells = " | ".join(f"{100 * np.mean(g):+7.3f}% ({100 * np.max(g):+6.3f}%)" for g in gaps.values())
-            print(f"{pname:9s} {nodes:6d} {int(np.mean(edges)):9d} | {cells} | {np.mean(walls):6.2f}")
+            cells = " | ".join(f"{100 * np.mean(g):+.3f}% ({100 * np.max(g):+.3f}%)" for g in gaps.values())
+            lines.append(f"| {pname} | {nodes} | {int(np.mean(edges))} | {cells} | {np.mean(walls):.2f} |")
+            print(lines[-1], flush=True)
+    emit_table("\n".join(lines) + "\n", args.markdown)
     return 0
 
 
