@@ -10,7 +10,8 @@ Forecast cases: the shipped synthetic Biscay sample and (if present) the real GF
 Atlantic run of 2026-03-04 06z, Class 40 / robotic polar. Printed: graph and refined durations,
 the gain and the refinement wall time. ``--plot DIR`` writes one PNG map per forecast case.
 
-Usage: python benchmarks/bench_refine.py [--nodes N] [--seeds K] [--plot DIR]
+Usage: python benchmarks/bench_refine.py [--nodes N] [--seeds K] [--plot DIR] [--markdown docs/tables/refine.md]
+(prints both tables in markdown; ``--markdown`` also writes them to that file)
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from report import emit_table
 
 from sailopt.boat import read_polar, robotic_sailboat_polar
 from sailopt.geo import distance_m
@@ -44,11 +46,14 @@ def polars() -> list:
     return out
 
 
-def uniform_cases(nodes: int, seeds: int) -> None:
+def uniform_cases(nodes: int, seeds: int) -> list[str]:
+    """The uniform-wind table (markdown lines)."""
     wind = WindField.uniform(TWS_MS, 0.0, lat_range=(42.0, 48.0), lon_range=(330.0, 340.0),
                              time_range=(DEPART, DEPART + np.timedelta64(10, "D")), resolution_deg=0.25)
-    print(f"uniform wind {TWS_MS} m/s from 000, {nodes} nodes, seeds 0..{seeds - 1}: gap to the analytic optimum")
-    print(f"{'polar':18s} {'case':14s} {'graph gap %':>22s} {'refined gap %':>24s} {'refine s':>9s}")
+    lines = [(f"Refinement in uniform wind (`bench_refine.py`): {TWS_MS:g} m/s from the north, 60 nm legs, {nodes} "
+              f"nodes, seeds 0..{seeds - 1}; gap to the analytic optimum, mean (min..max), %; tacks + gybes per "
+              "seed, graph > refined:"), "",
+             "| polar | case | graph gap % | refined gap % | refine s | manoeuvres |", "|---|---|---|---|---|---|"]
     for polar in polars():
         vmg_up = float(polar.best_vmg(TWS_MS, True)[1])
         vmg_down = float(polar.best_vmg(TWS_MS, False)[1])
@@ -71,15 +76,18 @@ def uniform_cases(nodes: int, seeds: int) -> None:
                 graph_gap.append(100 * (route.duration_s / best - 1))
                 refined_gap.append(100 * (res.route.duration_s / best - 1))
                 turns.append(f"{route.tacks + route.gybes}>{res.route.tacks + res.route.gybes}")
-            print(f"{polar.name:18s} {name:14s} {_span(graph_gap):>22s} {_span(refined_gap):>24s} {np.mean(wall):9.2f} "
-                  f"{' '.join(turns):>12s}")
+            lines.append(f"| {polar.name} | {name} | {_span(graph_gap)} | {_span(refined_gap)} | {np.mean(wall):.2f} | "
+                         f"{' '.join(turns)} |")
+            print(lines[-1], flush=True)
+    return lines
 
 
 def _span(values: list[float]) -> str:
     return f"{np.mean(values):.3f} ({min(values):.3f}..{max(values):.3f})"
 
 
-def forecast_cases(nodes: int, seeds: int, plot: Path | None) -> None:
+def forecast_cases(nodes: int, seeds: int, plot: Path | None) -> list[str]:
+    """The forecast table (markdown lines)."""
     cases = [("synthetic Biscay", SAMPLE_GRIB, "robotic", [(47.3, -3.6), (43.7, -8.3)], 0)]
     if REAL_GRIB.is_file() and CLASS40.is_file():
         cases += [
@@ -87,9 +95,10 @@ def forecast_cases(nodes: int, seeds: int, plot: Path | None) -> None:
             ("GFS Brest-Lisbon", REAL_GRIB, "class40", [(46.0, -5.0), (38.5, -9.6)], 0),
             ("GFS open ocean", REAL_GRIB, "class40", [(48.0, -6.0), (40.0, -20.0)], 8),
         ]
-    print(f"\nforecasts, {nodes} nodes, tack {TACK_S:g} s, gybe {GYBE_S:g} s: graph route vs refined route")
-    print(f"{'case':18s} {'seed':>4s} {'graph h':>9s} {'refined h':>10s} {'gain %':>7s} {'refine s':>9s} "
-          f"{'iters':>5s}  reason")
+    lines = [(f"Refinement on forecasts (`bench_refine.py`): {nodes} nodes, tack {TACK_S:g} s, gybe {GYBE_S:g} s; "
+              "graph route against refined route:"), "",
+             "| case | seed | graph h | refined h | gain % | refine s | IPOPT iterations | result |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, grib, polar_name, points, step in cases:
         wind = open_forecast([grib])
         polar = robotic_sailboat_polar() if polar_name == "robotic" else read_polar(CLASS40)
@@ -100,11 +109,13 @@ def forecast_cases(nodes: int, seeds: int, plot: Path | None) -> None:
             res = refine_route(plan.route, wind, polar, tack_time_s=TACK_S, gybe_time_s=GYBE_S)
             wall = time.perf_counter() - t0
             refined = "-" if res.refined_duration_s is None else f"{res.refined_duration_s / 3600:.2f}"
-            print(f"{name:18s} {seed:4d} {res.graph_duration_s / 3600:9.2f} {refined:>10s} "
-                  f"{100 * res.gain_s / res.graph_duration_s:7.2f} {wall:9.2f} "
-                  f"{res.solver_stats.get('iterations', '-')!s:>5s}  {res.reason}")
+            lines.append(f"| {name} | {seed} | {res.graph_duration_s / 3600:.2f} | {refined} | "
+                         f"{100 * res.gain_s / res.graph_duration_s:.2f} | {wall:.2f} | "
+                         f"{res.solver_stats.get('iterations', '-')} | {res.reason} |")
+            print(lines[-1], flush=True)
             if plot is not None and seed == 0:
                 _plot(res, plot / f"refine-{name.lower().replace(' ', '-')}.png", name)
+    return lines
 
 
 def _plot(res, path: Path, title: str) -> None:
@@ -140,9 +151,10 @@ def main() -> None:
     parser.add_argument("--nodes", type=int, default=1500)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--plot", type=Path, default=None, help="folder for one PNG map per forecast case")
+    parser.add_argument("--markdown", type=Path, help="also write both tables to this file")
     args = parser.parse_args()
-    uniform_cases(args.nodes, args.seeds)
-    forecast_cases(2 * args.nodes, args.seeds, args.plot)
+    lines = uniform_cases(args.nodes, args.seeds) + [""] + forecast_cases(2 * args.nodes, args.seeds, args.plot)
+    emit_table("\n".join(lines) + "\n", args.markdown)
 
 
 if __name__ == "__main__":
