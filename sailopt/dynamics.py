@@ -83,17 +83,17 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sailopt.errors import SailoptError
+from sailopt.errors import SailoptError, file_value
 from sailopt.fileio import atomic_path
 
 __all__ = [
-    "BoatParams",
-    "BoatParamsError",
     "DATA_PARAMS_PATH",
     "INPUT_NAMES",
     "OUTPUT_NAMES",
     "PARAM_NAMES",
     "STATE_NAMES",
+    "BoatParams",
+    "BoatParamsError",
     "derivative",
     "dynamics_function",
     "evaluate_outputs",
@@ -296,11 +296,11 @@ class BoatParams:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
-            raise BoatParamsError(f"name must be a string, got {self.name!r}")
+            raise BoatParamsError(f"name must be a string, got {file_value(self.name)}")
         for key in PARAM_NAMES:
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise BoatParamsError(f"{key} must be a number, got {value!r}")
+                raise BoatParamsError(f"{key} must be a number, got {file_value(value)}")
             value = float(value)
             if not math.isfinite(value):
                 raise BoatParamsError(f"{key} must be finite, got {value}")
@@ -391,11 +391,18 @@ class BoatParams:
             raise BoatParamsError(f"{path}: {exc}") from exc
 
     def to_file(self, path: str | os.PathLike) -> Path:
-        """Write the parameter set as TOML (``.toml``) or JSON (other suffixes), atomically.
+        """Write the parameter set as TOML (``.toml``) or JSON (``.json``), atomically.
 
         ``BoatParams.from_file(p.to_file(path)) == p`` exactly.
+
+        Raises
+        ------
+        BoatParamsError
+            On another suffix (:meth:`from_file` reads only these two).
         """
         path = Path(path)
+        if path.suffix.lower() not in (".toml", ".json"):
+            raise BoatParamsError(f"{path}: unknown suffix {path.suffix!r} for boat parameters (use .toml or .json)")
         if path.suffix.lower() == ".toml":
             lines = [f"name = {json.dumps(self.name)}"]
             lines += [f"{key} = {getattr(self, key)!r}" for key in PARAM_NAMES]

@@ -1,8 +1,20 @@
-"""Exception hierarchy of sailopt. Imports nothing.
+"""Exception hierarchy of sailopt, and how its messages spell a user's values. Imports nothing.
 
 Every error raised on purpose by the library derives from :class:`SailoptError` and from the
 built-in exception that best describes it, so callers can catch either.
 """
+
+
+def file_value(value: object) -> str:
+    """``value``, read from a TOML or JSON file, spelled for a message as such files spell it
+    (``true``, ``false``, ``null``, ``"text"``), numbers and lists as Python prints them."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace('"', '\\"') + '"'
+    return repr(value)
 
 
 class SailoptError(Exception):

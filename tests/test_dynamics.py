@@ -164,6 +164,12 @@ def test_file_round_trip(tmp_path, suffix):
     assert BoatParams.from_file(p.to_file(tmp_path / f"b{suffix}")) == p
 
 
+def test_writing_an_unreadable_suffix_is_refused(tmp_path):
+    with pytest.raises(BoatParamsError, match="unknown suffix '.yaml'"):
+        P.to_file(tmp_path / "b.yaml")
+    assert not any(tmp_path.iterdir())
+
+
 def test_unknown_key_is_named(tmp_path):
     path = tmp_path / "b.json"
     path.write_text(json.dumps({"mass_kg": 40.0, "sail_aera_m2": 2.0}))

@@ -42,7 +42,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from sailopt.errors import SailoptError
+from sailopt.errors import SailoptError, file_value
 
 __all__ = ["GAIN_NAMES", "ControllerConfigError", "ControllerGains"]
 
@@ -154,10 +154,10 @@ class ControllerGains:
             value = getattr(self, f.name)
             if f.name == "anti_windup":
                 if not isinstance(value, bool):
-                    raise ControllerConfigError(f"anti_windup must be a bool, got {value!r}")
+                    raise ControllerConfigError(f"anti_windup must be true or false, got {file_value(value)}")
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ControllerConfigError(f"{f.name} must be a number, got {value!r}")
+                raise ControllerConfigError(f"{f.name} must be a number, got {file_value(value)}")
             if math.isnan(value):
                 raise ControllerConfigError(f"{f.name} must not be NaN")
             if f.name == "v_crit":
