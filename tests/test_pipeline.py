@@ -252,16 +252,6 @@ def test_plot_scenario(tmp_path):
     assert path.stat().st_size > 10_000
 
 
-@pytest.fixture(scope="module")
-def mission(tmp_path_factory):
-    from sailopt.weather import open_forecast
-
-    field = open_forecast([SAMPLE])
-    out = tmp_path_factory.mktemp("mission")
-    return run_mission(field, robotic_sailboat_polar(), (45.5, -5.0), (45.38, -4.85), field.time[0], out_dir=out,
-                       sensor_faults=MISSION_FAULTS)
-
-
 # Bad samples on the way, each just before a local-planner call (every 1 s): what the controller
 # rejects (velocity, heading, yaw rate) and what the planner holds through (position, velocity, heading).
 MISSION_FAULTS = {
@@ -271,6 +261,16 @@ MISSION_FAULTS = {
     2399.95: {"omega_rads": 100.0},
     2999.95: {"x_m": math.nan},
 }
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory):
+    from sailopt.weather import open_forecast
+
+    field = open_forecast([SAMPLE])
+    out = tmp_path_factory.mktemp("mission")
+    return run_mission(field, robotic_sailboat_polar(), (45.5, -5.0), (45.38, -4.85), field.time[0], out_dir=out,
+                       sensor_faults=MISSION_FAULTS)
 
 
 def test_mission_reaches_the_goal_on_time_with_bounded_crosstrack(mission):
