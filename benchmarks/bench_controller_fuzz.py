@@ -22,7 +22,6 @@ Run: ``python benchmarks/bench_controller_fuzz.py [--steps 1000000] [--markdown 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import time
 from pathlib import Path
@@ -30,9 +29,9 @@ from pathlib import Path
 import numpy as np
 from report import emit_table
 
+from sailopt.closed_loop import run_scenario
 from sailopt.control import MEASUREMENT_NAMES, CompiledController, ControllerGains, ControlStatus, SymbolicController
 from sailopt.control.symbolic import ANGLE_LIMIT, HEEL_LIMIT
-from sailopt.pipeline import PIPELINE_GAINS, run_scenario
 from sailopt.sim.sensors import BAD_SAMPLES
 
 EXTREMES = np.array([np.nan, np.inf, -np.inf, 1e300, -1e300, 1e17, -1e17, 1e15, -1e15, 100.0, -100.0])
@@ -104,11 +103,11 @@ def fuzz(steps: int, bad_fraction: float, parity_steps: int, seed: int) -> str:
     seconds = time.perf_counter() - t0
     flag_text = ", ".join(f"{f.name} {n}" for f, n in flags.items() if n)
     return "\n".join([
-        f"Controller fuzz (`bench_controller_fuzz.py`): {steps} steps of the generated C, default gains, "
-        f"{bad.sum()} samples made bad ({100 * bad_fraction:g} %), seed {seed}, {seconds:.0f} s:",
+        (f"Controller fuzz (`bench_controller_fuzz.py`): {steps} steps of the generated C, default gains, "
+         f"{bad.sum()} samples made bad ({100 * bad_fraction:g} %), seed {seed}, {seconds:.0f} s:"),
         "",
-        "| non-finite outputs | \\|δ_r\\| > δ_max | judged unlike the reference limits | C ≠ Python (first "
-        f"{parity_steps} steps) | largest \\|ĉ\\| (rad/s²) | flags |",
+        ("| non-finite outputs | \\|δ_r\\| > δ_max | judged unlike the reference limits | C ≠ Python (first "
+         f"{parity_steps} steps) | largest \\|ĉ\\| (rad/s²) | flags |"),
         "|---|---|---|---|---|---|",
         f"| {non_finite} | {beyond} | {disagree} | {parity_diff} | {max_c_hat:.3g} | {flag_text} |",
         "",
@@ -129,7 +128,7 @@ def recovery_s(clean, faulty, fault_at_s: float) -> float:
 def recovery(distance_m: float, fault_at_s: float) -> str:
     rows = []
     for label, overrides in (("guard", {}), ("no guard", NO_GUARD)):
-        gains = dataclasses.replace(PIPELINE_GAINS, **overrides)
+        gains = ControllerGains(**overrides)
         clean = run_scenario("fig7", "switching", distance_m=distance_m, gains=gains).runs["switching"]
         rows.append(f"| {label} | none | – | {'yes' if clean.reached else 'no'} | {clean.max_crosstrack_m:.1f} | "
                     f"{clean.duration_s:.0f} |")
@@ -140,8 +139,8 @@ def recovery(distance_m: float, fault_at_s: float) -> str:
             rows.append(f"| {label} | {kind} | {'never' if math.isinf(back) else f'{back:.1f}'} | "
                         f"{'yes' if run.reached else 'no'} | {run.max_crosstrack_m:.1f} | {run.duration_s:.0f} |")
     return "\n".join([
-        f"One bad sample at t = {fault_at_s:g} s, Fig. 7 switching controller, waypoint {distance_m:g} m away "
-        "(`bench_controller_fuzz.py`; no guard = limits and ĉ bound at 1e308, |ψ| ≤ 1e6 rad still checked):",
+        (f"One bad sample at t = {fault_at_s:g} s, Fig. 7 switching controller, waypoint {distance_m:g} m away "
+         "(`bench_controller_fuzz.py`; no guard = limits and ĉ bound at 1e308, |ψ| ≤ 1e6 rad still checked):"),
         "",
         "| controller | bad sample | rudder back within 1° after (s) | reached | max crosstrack (m) | sailed (s) |",
         "|---|---|---|---|---|---|",

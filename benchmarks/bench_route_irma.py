@@ -11,7 +11,9 @@ are one route with different time steps; the plugin's answers swing from 2d 14:4
 so the table gives the best of them. Every leg of our routes is checked against the Natural
 Earth 1:10m ocean (independent of the router's global_land_mask).
 
-Run: ``python benchmarks/bench_route_irma.py [--nodes 5000]``
+Run: ``python benchmarks/bench_route_irma.py [--nodes 5000] [--markdown docs/tables/route_irma.md]``
+(prints the table in markdown; ``--markdown`` also writes it to that file; skipped without the
+shared data).
 """
 
 from __future__ import annotations
@@ -27,10 +29,11 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+from report import emit_table
 
 from sailopt.boat import Polar, read_polar
 from sailopt.errors import SailoptError
-from sailopt.routing.planner import plan_route
+from sailopt.routing import RoutingOptions, plan_route
 from sailopt.weather import WindField, open_forecast
 
 REPO = Path(__file__).resolve().parents[1]
@@ -55,7 +58,7 @@ def parse_duration_h(text: str) -> float:
 def fmt_h(hours: float) -> str:
     if not np.isfinite(hours):
         return "-"
-    minutes = int(round(hours * 60))
+    minutes = round(float(hours) * 60)
     return f"{minutes // 1440}d {minutes % 1440 // 60:02d}:{minutes % 60:02d}"
 
 
@@ -82,9 +85,10 @@ def scaled(wind: WindField, factor: float) -> WindField:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, default=5000)
+    parser.add_argument("--markdown", type=Path, help="also write the table to this file")
     args = parser.parse_args(argv)
     if not CASE.is_dir():
-        print(f"skipped: {CASE} not found")
+        print(f"skipped: {CASE} not found (set SAILOPT_SHARED_DATA)")
         return 0
     legs_on_land = _land_checker() if OCEAN.is_file() else None
     wind0 = open_forecast([next(CASE.glob("*.grib2"))])
@@ -97,39 +101,58 @@ def main(argv=None) -> int:
     for r in rows:
         key = (r["start"], r["end"].replace("Frragoso", "Fragoso"), r["start_utc"], r["boat_xml"])
         best_ref[key] = min(best_ref.get(key, np.inf), parse_duration_h(r["duration"]))
-    print(f"irma-2017: GFS 1.0° {str(wind0.time[0])[:16]}Z + {len(wind0.time)} steps; sailopt {args.nodes} nodes, "
-          f"tack/gybe 0 s; land check: Natural Earth 10m {'on' if legs_on_land else 'SKIPPED (no ne_10m_ocean.zip)'}")
-    header = (f"{'cfg':4s} {'route':34s} {'start':11s} {'dt h':>4s} | {'OpenCPN':>9s} {'best':>9s} | "
-              f"{'sailopt':>9s} {'ours/best':>9s} {'nm':>5s} {'gc nm':>5s} {'tacks':>5s} {'land':>4s} {'wall s':>6s}")
-    print(header)
-    print("-" * len(header))
-    done: dict[tuple, tuple] = {}
+    options = RoutingOptions(nodes=args.nodes, tack_time_s=0.0, gybe_time_s=0.0)
+    land_note = ("land = legs leaving the Natural Earth 1:10m ocean (0 = none)" if legs_on_land else
+                 "land check SKIPPED (no land/ne_10m_ocean.zip in the shared data)")
+    lines = [
+        (f"Irma 2017 against OpenCPN weather_routing_pi (`bench_route_irma.py`): GFS 1.0° run "
+         f"{str(wind0.time[0])[:13]}Z, {len(wind0.time)} steps; the plugin's durations transcribed from its "
+         f"manual's screenshots; sailopt at {args.nodes} nodes, tack and gybe 0 s (the plugin's TackingTime=0), "
+         f"wind scaled by each configuration's WindStrength. OpenCPN = the plugin's time for that configuration "
+         f"(its time step dt); best = the best of the plugin's times for the same route, departure and boat; "
+         f"ours / best < 1: sailopt's route is faster. Boats with several polars (Boat-Test*.XML, configurations "
+         f"1-4) sail the fastest of them at each point, our reading of the plugin's cross-over: read those "
+         f"ratios with care. {land_note}; wall = the whole `plan_route`."),
+        "",
+        ("| cfg | route | start (UTC) | dt h | OpenCPN | best | sailopt | ours / best | nm sailed | nm great circle "
+         "| tacks / gybes | land | wall s |"),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    print(f"irma-2017: {args.nodes} nodes; one row per configuration as it is routed, then the table", flush=True)
+    done: dict[tuple, bool] = {}
     for r in rows:
         key = (r["start"], r["end"].replace("Frragoso", "Fragoso"), r["start_utc"], r["boat_xml"])
         ref_h = parse_duration_h(r["duration"])
-        route_name = f"{r['start']} -> {r['end']}"[:34]
-        label = f"{r['cfg']:4s} {route_name:34s} {r['start_utc'][5:16]:11s} {int(r['dt_s']) / 3600:4.0f} | {fmt_h(ref_h):>9s} "
-        if key in done:  # same route, other time step: ours is the same
-            print(label + f"{'':>9s} | (as above)")
+        route_name = f"{r['start']} → {r['end'].replace('Frragoso', 'Fragoso')}"
+        label = (f"| {r['cfg']} | {route_name} | {r['start_utc'][:16].replace('T', ' ')} | "
+                 f"{int(r['dt_s']) / 3600:.0f} | {fmt_h(ref_h)} | ")
+        if key in done:  # same route, departure and boat, other time step: ours is the same
+            lines.append(label + f"{fmt_h(best_ref[key])} | (as above) | | | | | | |")
+            print(lines[-1], flush=True)
             continue
         points = [(float(r["start_lat"]), float(r["start_lon"])), (float(r["end_lat"]), float(r["end_lon"]))]
         wind = scaled(wind0, strength.get(r["cfg"].rstrip("b"), 1.0))
         t0 = time.perf_counter()
         try:
             route = plan_route(wind, boat_polar(r["boat_xml"]), points, np.datetime64(r["start_utc"].rstrip("Z")),
-                               nodes=args.nodes, tack_time_s=0.0, gybe_time_s=0.0).route
+                               options).route
         except SailoptError as error:
-            print(label + f"{fmt_h(best_ref[key]):>9s} | no route: {str(error)[:110]}")
-            done[key] = None
+            message = str(error).replace("|", "/")[:160]
+            lines.append(label + f"{fmt_h(best_ref[key])} | no route: {message} | | | | | | |")
+            print(lines[-1], flush=True)
+            done[key] = False
             continue
         wall = time.perf_counter() - t0
         hours = route.duration_s / 3600
         land = "-" if legs_on_land is None else str(len(legs_on_land(route.lat, route.lon, OCEAN)))
-        done[key] = (hours,)
-        print(label + f"{fmt_h(best_ref[key]):>9s} | {fmt_h(hours):>9s} {hours / best_ref[key]:9.3f} "
-              f"{route.distance_m / NM:5.0f} {route.great_circle_m / NM:5.0f} {route.tacks:5d} {land:>4s} {wall:6.1f}")
-    print("land = legs leaving the Natural Earth 10m ocean (0 = none); OpenCPN = its 'Time' for that config, "
-          "best = the best over configs with the same route, departure and boat")
+        ratio = hours / best_ref[key] if np.isfinite(best_ref[key]) else float("nan")
+        done[key] = True
+        lines.append(label + f"{fmt_h(best_ref[key])} | {fmt_h(hours)} | "
+                     + (f"{ratio:.3f}" if np.isfinite(ratio) else "-")
+                     + f" | {route.distance_m / NM:.0f} | {route.great_circle_m / NM:.0f} | "
+                     f"{route.tacks} / {route.gybes} | {land} | {wall:.1f} |")
+        print(lines[-1], flush=True)
+    emit_table("\n".join(lines) + "\n", args.markdown)
     return 0
 
 

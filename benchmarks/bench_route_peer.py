@@ -80,9 +80,8 @@ class _Grib:
 def _plain_polar_file(path: Path) -> Path:
     """A copy without comment lines (weatherrouting's reader expects the header first)."""
     lines = [ln for ln in path.read_text(encoding="utf-8", errors="replace").splitlines() if not ln.startswith("#")]
-    handle = tempfile.NamedTemporaryFile("w", suffix=".pol", delete=False)
-    handle.write("\n".join(lines) + "\n")
-    handle.close()
+    with tempfile.NamedTemporaryFile("w", suffix=".pol", delete=False) as handle:
+        handle.write("\n".join(lines) + "\n")
     return Path(handle.name)
 
 

@@ -14,7 +14,7 @@ Vincent to off Grenada, real land) runs in-process on a synthetic trade-wind fie
 wave of ±2 m/s (no GRIB of that size is shipped).
 
 Run: ``python benchmarks/bench_route_scaling.py [--only 50 1000] [--markdown docs/tables/route_scaling.md]
-[--readme README.md] [--keep-from docs/tables/route_scaling.md]`` (``--keep-from``: the passages not run
+[--keep-from docs/tables/route_scaling.md]`` (``--keep-from``: the passages not run
 keep their rows from that earlier table, marked "earlier run").
 """
 
@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from report import emit_table, write_readme_block
+from report import emit_table
 
 from sailopt.boat import read_polar
 from sailopt.geo import distance_m
@@ -120,7 +120,6 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", type=int, nargs="+", help="nominal lengths to run (nm; 3000 = synthetic)")
     parser.add_argument("--markdown", type=Path, help="write the table here")
-    parser.add_argument("--readme", type=Path, help="also put the table in this README's route_scaling block")
     parser.add_argument("--keep-from", type=Path, help="earlier table whose rows the passages not run keep")
     args = parser.parse_args(argv)
     wanted = set(args.only or [*PASSAGES, 3000])
@@ -152,8 +151,6 @@ def main(argv=None) -> int:
         rows = merge_earlier(rows, args.keep_from.read_text(encoding="utf-8"))
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     emit_table("\n".join(lines) + "\n", args.markdown)
-    if args.readme:
-        write_readme_block(args.readme, "route_scaling", "\n".join(lines[2:]))
     return 0
 
 

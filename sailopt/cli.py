@@ -23,14 +23,20 @@ import numpy as np
 from sailopt import __version__
 from sailopt.errors import SailoptError
 from sailopt.fileio import OutputGroup
-from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_NODES, DEFAULT_TACK_TIME_S, MAX_NODES
+from sailopt.routing.defaults import (
+    DEFAULT_GYBE_TIME_S,
+    DEFAULT_MISSION_NODES,
+    DEFAULT_NODES,
+    DEFAULT_TACK_TIME_S,
+    MAX_NODES,
+)
 from sailopt.timeutil import format_utc, parse_utc
 from sailopt.units import ms_to_kn
 
 EXIT_USAGE = 2
 
-SAMPLE_FORECAST = Path("weather_samples") / "gfs-synthetic-biscay-0p25.grb2"
-"""The shipped synthetic forecast (relative to the repository)."""
+SAMPLE_FORECAST = Path("weather_samples") / "gfs-0p25-biscay-2025112906.grb2"
+"""The shipped sample forecast, a real NCEP GFS 10 m wind extract (relative to the repository)."""
 
 SAMPLE_START = (47.3, -3.6)
 """Start of the sample passage: off Lorient, south of Groix (lat, lon degrees)."""
@@ -100,9 +106,11 @@ def _build_parser() -> argparse.ArgumentParser:
     common.add_argument("--quiet", action="store_true", help="no progress and no warnings on stderr (errors only)")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def command(name: str, **kwargs: Any) -> argparse.ArgumentParser:
-        """A sub-command with the options every command has."""
-        return commands.add_parser(name, parents=[common], **kwargs)
+    def command(name: str, *, nodes: int | None = None, **kwargs: Any) -> argparse.ArgumentParser:
+        """A sub-command with the options every command has, and the routing options (``nodes`` by
+        default) when ``nodes`` is given."""
+        parents = [common] if nodes is None else [common, _routing_parser(nodes)]
+        return commands.add_parser(name, parents=parents, **kwargs)
 
     info = command(
         "info",
@@ -144,6 +152,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     route = command(
         "route",
+        nodes=DEFAULT_NODES,
         help="least-time route from a forecast and a polar (PRM roadmap + adjusted Dijkstra)",
         description=(
             "Compute the least-time route between two or more points, never crossing land or "
@@ -157,22 +166,14 @@ def _build_parser() -> argparse.ArgumentParser:
     route.add_argument("--goal", type=_lat_lon, metavar="LAT,LON", help="goal position")
     route.add_argument("--via", type=_lat_lon, action="append", default=[], metavar="LAT,LON", help="via point (repeat, in order)")
     route.add_argument("--depart", type=_utc_time, metavar="ISO8601", help="departure time, UTC (default: the forecast's first time)")
-    route.add_argument("--tack-time", type=_non_negative, default=DEFAULT_TACK_TIME_S, metavar="S", help=f"time lost per tack, s (default {DEFAULT_TACK_TIME_S:g})")
-    route.add_argument("--gybe-time", type=_non_negative, default=DEFAULT_GYBE_TIME_S, metavar="S", help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
-    route.add_argument("--obstacles", type=Path, metavar="FILE.geojson", help="obstacles: Points with radius_m (circles), LineStrings, Polygons")
-    route.add_argument("--land-margin", type=_non_negative, default=0.0, metavar="M", help="safety margin from land, m (default 0)")
-    route.add_argument("--nodes", type=_nodes, default=DEFAULT_NODES, metavar="N",
-                       help=f"nodes of the coarse roadmap round the legs; the finer corridor roadmaps follow from it "
-                            f"(default {DEFAULT_NODES})")
-    route.add_argument("--seed", type=_seed, default=0, metavar="N", help="sampler seed (default 0)")
     route.add_argument("--out", type=Path, action="append", default=[], metavar="PATH", help="write the route: .gpx, .geojson or .csv (repeatable)")
     route.add_argument("--plot", type=Path, metavar="PNG", help="draw the route map")
-    route.add_argument("--no-refine", action="store_true", help="skip the continuous refinement of the graph route")
     route.add_argument("--json", action="store_true", help="print one JSON object")
     route.set_defaults(handler=_cmd_route)
 
     sweep = command(
         "sweep",
+        nodes=DEFAULT_NODES,
         help="route every departure time and ensemble member in parallel on dask.distributed",
         description=(
             "One route per (departure, member) on a shared roadmap, in parallel on dask.distributed "
@@ -191,11 +192,6 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--members", nargs="+", type=Path, default=[], metavar="FILE", help="further ensemble members (one forecast file each, same grid)")
     sweep.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler, e.g. tcp://127.0.0.1:8786")
     sweep.add_argument("--workers", type=_positive_int, metavar="N", help="local worker processes (default: the number of CPUs)")
-    sweep.add_argument("--tack-time", type=_non_negative, default=DEFAULT_TACK_TIME_S, metavar="S", help=f"time lost per tack, s (default {DEFAULT_TACK_TIME_S:g})")
-    sweep.add_argument("--gybe-time", type=_non_negative, default=DEFAULT_GYBE_TIME_S, metavar="S", help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
-    sweep.add_argument("--nodes", type=_nodes, default=DEFAULT_NODES, metavar="N", help=f"roadmap nodes (default {DEFAULT_NODES})")
-    sweep.add_argument("--seed", type=_seed, default=0, metavar="N", help="sampler seed (default 0)")
-    sweep.add_argument("--no-refine", action="store_true", help="skip the continuous refinement of each route")
     sweep.add_argument("--out", type=Path, metavar="FILE", help="the table of runs: .csv or .nc")
     sweep.add_argument("--plot", type=Path, metavar="PNG", help="ETA against departure time")
     sweep.add_argument("--json", action="store_true", help="print one JSON object")
@@ -223,7 +219,7 @@ def _build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--vcrit", type=float, default=None, metavar="MS", help="override V_crit of the controller(s) (m/s; 'inf' = heading control)")
     simulate.add_argument(
         "--gains", type=Path, metavar="FILE",
-        help="controller gains (.toml/.json) over the closed-loop defaults (PIPELINE_GAINS: tau_blend = 5 s; "
+        help="controller gains (.toml/.json) over the defaults (sailopt.control.ControllerGains: tau_blend = 5 s; "
         "0 = the paper's blend); j33, sigma_r, dt and v_crit always come from the boat and the scenario",
     )
     simulate.add_argument("--seed", type=_seed, default=0, metavar="N", help="sensor noise seed (default 0)")
@@ -234,6 +230,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     mission = command(
         "mission",
+        nodes=DEFAULT_MISSION_NODES,
         help="route on a forecast, then sail it: local planner + compiled controller + 3-DOF boat",
         description=(
             "The whole layered scheme: the global route, then the potential-field planner, the "
@@ -249,11 +246,9 @@ def _build_parser() -> argparse.ArgumentParser:
     mission.add_argument("--depart", type=_utc_time, metavar="ISO8601", help="departure, UTC (default: the forecast's first time)")
     mission.add_argument(
         "--gains", type=Path, metavar="FILE",
-        help="controller gains (.toml/.json) over the closed-loop defaults (PIPELINE_GAINS); "
+        help="controller gains (.toml/.json) over the defaults (sailopt.control.ControllerGains); "
         "j33, sigma_r, dt and v_crit always come from the boat and the mission",
     )
-    mission.add_argument("--nodes", type=_nodes, default=1000, metavar="N", help="roadmap nodes (default 1000)")
-    mission.add_argument("--seed", type=_seed, default=0, metavar="N", help="roadmap seed (default 0)")
     mission.add_argument("--out", type=Path, metavar="DIR", help="write route.gpx, track.gpx (sailed), control_log.csv and plots here")
     mission.add_argument("--json", action="store_true", help="print one JSON object")
     mission.set_defaults(handler=_cmd_mission)
@@ -272,6 +267,26 @@ def _build_parser() -> argparse.ArgumentParser:
     export.add_argument("--json", action="store_true", help="print one JSON object")
     export.set_defaults(handler=_cmd_export_controller)
     return parser
+
+
+def _routing_parser(nodes: int) -> argparse.ArgumentParser:
+    """The options of :class:`~sailopt.routing.RoutingOptions`, ``--nodes`` defaulting to ``nodes``."""
+    routing = _Parser(add_help=False)
+    options = routing.add_argument_group("routing options (sailopt.routing.RoutingOptions)")
+    options.add_argument("--nodes", type=_nodes, default=nodes, metavar="N",
+                         help="nodes of the coarse roadmap round the legs; the finer corridor roadmaps follow from it "
+                              f"(default {nodes})")
+    options.add_argument("--seed", type=_seed, default=0, metavar="N", help="roadmap sampler seed (default 0)")
+    options.add_argument("--tack-time", type=_non_negative, default=DEFAULT_TACK_TIME_S, metavar="S",
+                         help=f"time lost per tack, s (default {DEFAULT_TACK_TIME_S:g})")
+    options.add_argument("--gybe-time", type=_non_negative, default=DEFAULT_GYBE_TIME_S, metavar="S",
+                         help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
+    options.add_argument("--obstacles", type=Path, metavar="FILE.geojson",
+                         help="obstacles: Points with radius_m (circles), LineStrings, Polygons")
+    options.add_argument("--land-margin", type=_non_negative, default=0.0, metavar="M",
+                         help="safety margin from land, m (default 0)")
+    options.add_argument("--no-refine", action="store_true", help="skip the continuous refinement of the graph route")
+    return routing
 
 
 # ----------------------------------------------------------------------------- argument types
@@ -478,9 +493,9 @@ def _cmd_polar(args: argparse.Namespace) -> int:
                 write_opencpn(polar, outputs.path(args.out))
                 report["out"] = str(args.out)
             if args.plot is not None:
-                from sailopt.plotting import plot_polar
+                from sailopt.plotting import plot_polar, save_figure
 
-                plot_polar(polar, outputs.path(args.plot))
+                save_figure(plot_polar(polar), outputs.path(args.plot))
                 report["plot"] = str(args.plot)
     except OSError as error:
         targets = " and ".join(str(path) for path in (args.out, args.plot) if path is not None)
@@ -500,7 +515,6 @@ def _cmd_polar(args: argparse.Namespace) -> int:
 def _cmd_route(args: argparse.Namespace) -> int:
     from sailopt.boat import robotic_sailboat_polar
     from sailopt.routing.export import write_route
-    from sailopt.routing.land import DEFAULT_DISTANCE_CAP_M
     from sailopt.routing.passage import check_points
     from sailopt.routing.planner import departure_seconds, plan_route
     from sailopt.weather import open_forecast
@@ -508,9 +522,7 @@ def _cmd_route(args: argparse.Namespace) -> int:
     for path in args.out:
         _check_output(path, ROUTE_FORMATS)
     _check_plot(args.plot)
-    if args.land_margin >= DEFAULT_DISTANCE_CAP_M:
-        raise UsageError(f"--land-margin must be below {DEFAULT_DISTANCE_CAP_M:g} m (the reach of the land mask), "
-                         f"got {args.land_margin:g}")
+    routing = _routing_options(args)
     gribs = args.grib or [_default_sample()]
     uses_sample = args.grib is None
     if args.start is None or args.goal is None:
@@ -521,11 +533,6 @@ def _cmd_route(args: argparse.Namespace) -> int:
         start, goal = args.start, args.goal
     points = [start, *args.via, goal]
     check_points(points)
-    obstacles = None
-    if args.obstacles is not None:
-        from sailopt.routing.obstacles import load_obstacles_geojson
-
-        obstacles = load_obstacles_geojson(args.obstacles)
     polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
     progress = _Progress(enabled=not args.quiet)
     progress.say("opening the forecast")
@@ -533,28 +540,15 @@ def _cmd_route(args: argparse.Namespace) -> int:
     depart = args.depart if args.depart is not None else wind.time[0]
     departure_seconds(wind, depart)
     progress.say(f"building the roadmaps ({args.nodes} coarse nodes, then corridors round the best route)")
-    plan = plan_route(
-        wind,
-        polar,
-        points,
-        depart,
-        nodes=args.nodes,
-        seed=args.seed,
-        obstacles=obstacles,
-        land_margin_m=args.land_margin,
-        tack_time_s=args.tack_time,
-        gybe_time_s=args.gybe_time,
-        refine=not args.no_refine,
-        progress=progress.stage,
-    )
+    plan = plan_route(wind, polar, points, depart, routing, progress=progress.stage)
     route = plan.route
     with OutputGroup() as outputs:
         for path in args.out:
             write_route(route, outputs.path(path))
         if args.plot is not None:
-            from sailopt.plotting_route import plot_route_map
+            from sailopt.plotting import plot_route_map, save_figure
 
-            plot_route_map(route, outputs.path(args.plot), wind=wind, graph=plan.roadmap.graph)
+            save_figure(plot_route_map(route, wind=wind, graph=plan.roadmap.graph), outputs.path(args.plot))
     written = [str(path) for path in outputs.targets]
     progress.done()
     summary = route.to_dict()
@@ -603,13 +597,14 @@ def _cmd_route(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from sailopt.routing.passage import check_points
-    from sailopt.sweep import ClusterLostError, parse_duration, plot_sweep, run_sweep
+    from sailopt.routing.sweep import ClusterLostError, parse_duration, run_sweep
 
     every = parse_duration(args.every)
     check_points([args.start, *args.via, args.goal])
     if args.out is not None:
         _check_output(args.out, (".csv", ".nc"))
     _check_plot(args.plot)
+    routing = _routing_options(args)
     polar = _load_polar(args.polar, None)
     progress = _Progress(enabled=not args.quiet)
     try:
@@ -621,11 +616,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             depart_to=args.depart_to,
             every=every,
             members=args.members,
-            nodes=args.nodes,
-            seed=args.seed,
-            tack_time_s=args.tack_time,
-            gybe_time_s=args.gybe_time,
-            refine=not args.no_refine,
+            options=routing,
             scheduler=args.scheduler,
             workers=args.workers,
             progress=lambda done, total: progress.stage("routes", done, total),
@@ -639,7 +630,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if args.out is not None:
             result.write(outputs.path(args.out))
         if args.plot is not None:
-            plot_sweep(result, outputs.path(args.plot))
+            from sailopt.plotting import plot_sweep, save_figure
+
+            save_figure(plot_sweep(result), outputs.path(args.plot))
     files = [str(path) for path in outputs.targets]
     progress.done()
     report = result.to_dict()
@@ -695,7 +688,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _simulate_figure(args: argparse.Namespace) -> int:
-    from sailopt.pipeline import DEFAULT_WAYPOINT_BEARING_DEG, SCENARIO_CONTROLLERS, plot_scenario, run_scenario
+    from sailopt.closed_loop import DEFAULT_WAYPOINT_BEARING_DEG, SCENARIO_CONTROLLERS, run_scenario
 
     if args.controller != "all" and args.controller not in SCENARIO_CONTROLLERS[args.scenario]:
         known = ", ".join(SCENARIO_CONTROLLERS[args.scenario])
@@ -725,13 +718,15 @@ def _simulate_figure(args: argparse.Namespace) -> int:
         vcrit_ms=args.vcrit,
         seed=args.seed,
         params=_load_boat_params(args.params),
-        gains=_load_closed_loop_gains(args.gains),
+        gains=_load_gains(args.gains),
     )
     with OutputGroup() as outputs:
         if args.log is not None:
             _write_scenario_logs(result, args.log, outputs)
         if args.plot is not None:
-            plot_scenario(result, outputs.path(args.plot))
+            from sailopt.plotting import plot_scenario, save_figure
+
+            save_figure(plot_scenario(result), outputs.path(args.plot))
     files = [str(path) for path in outputs.targets]
     report = result.to_dict()
     report["files"] = files
@@ -771,7 +766,7 @@ def _write_scenario_logs(result: Any, path: Path, outputs: OutputGroup) -> None:
 
 def _cmd_mission(args: argparse.Namespace) -> int:
     from sailopt.boat import robotic_sailboat_polar
-    from sailopt.pipeline import run_mission
+    from sailopt.closed_loop import run_mission
     from sailopt.routing.passage import check_points
     from sailopt.weather import open_forecast
 
@@ -785,9 +780,10 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     check_points([start, goal])
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a folder")
+    routing = _routing_options(args)
     polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
     params = _load_boat_params(args.params)
-    gains = _load_closed_loop_gains(args.gains)
+    gains = _load_gains(args.gains)
     progress = _Progress(enabled=not (args.json or args.quiet))
     progress.say("opening the forecast")
     wind = open_forecast(gribs)
@@ -800,8 +796,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         args.depart if args.depart is not None else wind.time[0],
         params=params,
         out_dir=args.out,
-        nodes=args.nodes,
-        seed=args.seed,
+        routing=routing,
         gains=gains,
     )
     progress.done()
@@ -822,7 +817,7 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     if report["invalid_samples"] or report["planner_holds"]:
         print(f"  bad measurements: {report['invalid_samples']} control periods rejected by the controller, "
               f"{report['planner_holds']} planner calls held the last direction")
-    for path in report["files"]:
+    for path in report["files"].values():
         print(f"wrote {path}")
     return 0
 
@@ -928,9 +923,9 @@ def _check_output(path: Path, suffixes: Sequence[str]) -> None:
 def _check_plot(path: Path | None) -> None:
     """:func:`_check_output` for an image, in a format matplotlib writes."""
     if path is not None:
-        from matplotlib.backend_bases import FigureCanvasBase
+        from sailopt.plotting.save import image_suffixes
 
-        _check_output(path, tuple(f".{kind}" for kind in FigureCanvasBase.get_supported_filetypes()))
+        _check_output(path, image_suffixes())
 
 
 def _default_sample() -> Path:
@@ -950,11 +945,21 @@ def _load_boat_params(path: Path | None):
     return BoatParams.from_file(path)
 
 
-def _load_closed_loop_gains(path: Path | None):
-    """Gains of ``--gains``: the file's keys over the closed-loop defaults; None without a file."""
-    from sailopt.pipeline import PIPELINE_GAINS
+def _routing_options(args: argparse.Namespace):
+    """The :class:`~sailopt.routing.RoutingOptions` of a routing command's options (obstacles file read)."""
+    from sailopt.routing.land import DEFAULT_DISTANCE_CAP_M
+    from sailopt.routing.options import RoutingOptions
 
-    return None if path is None else _load_gains(path, base=PIPELINE_GAINS)
+    if args.land_margin >= DEFAULT_DISTANCE_CAP_M:
+        raise UsageError(f"--land-margin must be below {DEFAULT_DISTANCE_CAP_M:g} m (the reach of the land mask), "
+                         f"got {args.land_margin:g}")
+    obstacles = None
+    if args.obstacles is not None:
+        from sailopt.routing.obstacles import load_obstacles_geojson
+
+        obstacles = load_obstacles_geojson(args.obstacles)
+    return RoutingOptions(nodes=args.nodes, seed=args.seed, tack_time_s=args.tack_time, gybe_time_s=args.gybe_time,
+                          obstacles=obstacles, land_margin_m=args.land_margin, refine=not args.no_refine)
 
 
 def _load_gains(path: Path | None, base: Any = None):

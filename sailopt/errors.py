@@ -25,6 +25,10 @@ class ArgumentError(SailoptError, ValueError):
     """An argument is malformed or out of range; the message names it as the caller wrote it."""
 
 
+class ArgumentTypeError(ArgumentError, TypeError):
+    """An argument is of the wrong type (an :class:`ArgumentError` that is also a ``TypeError``)."""
+
+
 class WeatherDataError(SailoptError, ValueError):
     """A forecast file is missing, unreadable, corrupt, incomplete or inconsistent."""
 

@@ -6,7 +6,7 @@ Inside the library times are ``numpy.datetime64`` in UTC without a zone, or floa
 
 from __future__ import annotations
 
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 import numpy as np
 
@@ -29,7 +29,7 @@ def parse_utc(text: str) -> np.datetime64:
     except ValueError:
         raise ValueError(f"not an ISO 8601 time: {text!r} (expected e.g. 2026-03-04T06:00Z)") from None
     if moment.tzinfo is not None:
-        moment = moment.astimezone(timezone.utc).replace(tzinfo=None)
+        moment = moment.astimezone(UTC).replace(tzinfo=None)
     return np.datetime64(moment, "s")
 
 

@@ -218,13 +218,13 @@ def test_empty_forecast_file_is_named_as_a_forecast(workdir, capsys):
 @pytest.mark.parametrize("failure", [OSError("disk full"), KeyboardInterrupt()], ids=["error", "ctrl-c"])
 def test_route_outputs_all_or_nothing(failure, workdir, monkeypatch, capsys):
     """The plot fails after the GPX and CSV were written: neither is left, nor any temporary file."""
-    import sailopt.plotting_route
+    import sailopt.plotting
 
-    def failing_plot(route, path, **kwargs):
+    def failing_save(fig, path):
         Path(path).write_bytes(b"half a png")
         raise failure
 
-    monkeypatch.setattr(sailopt.plotting_route, "plot_route_map", failing_plot)
+    monkeypatch.setattr(sailopt.plotting, "save_figure", failing_save)
     before = sorted(p.name for p in workdir.iterdir())
     argv = ["route", "--nodes", "200", "--no-refine", "--quiet", "--out", "r.gpx", "--out", "r.csv", "--plot", "m.png"]
     if isinstance(failure, KeyboardInterrupt):
@@ -239,12 +239,12 @@ def test_route_outputs_all_or_nothing(failure, workdir, monkeypatch, capsys):
 
 def test_mission_outputs_all_or_nothing(workdir, monkeypatch):
     """The last of the mission's five files fails: the four before it are not left, nor the new folder."""
-    import sailopt.plotting_route
+    import sailopt.plotting
 
-    def failing_map(route, path, **kwargs):
+    def failing_map(route, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(sailopt.plotting_route, "plot_route_map", failing_map)
+    monkeypatch.setattr(sailopt.plotting, "plot_route_map", failing_map)
     with pytest.raises(OSError, match="disk full"):
         main(["mission", "--nodes", "200", "--quiet", "--out", "run"])
     assert not (workdir / "run").exists()

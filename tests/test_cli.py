@@ -261,6 +261,30 @@ def test_simulate_log_replays_through_the_exported_c(tmp_path, capsys):
     assert worst < 1e-9
 
 
+def test_default_export_replays_a_default_simulation(tmp_path, capsys):
+    """One default gain set: ``export-controller`` without ``--gains`` compiles in exactly the gains a
+    default ``simulate`` runs with (Fig. 6's course controller: V_crit 0.5 m/s, the default)."""
+    import csv
+    import shutil
+
+    from sailopt.control import ControllerGains
+
+    if shutil.which("make") is None or shutil.which("cc") is None:
+        pytest.skip("needs make and cc")
+    log = tmp_path / "fig6.csv"
+    run_json(capsys, "simulate", "--scenario", "fig6", "--controller", "course", "--distance", "300", "--log", str(log))
+    assert ControllerGains.from_file(tmp_path / "fig6.gains.toml") == ControllerGains()
+    out = tmp_path / "c"
+    assert main(["export-controller", "--out", str(out)]) == 0
+    subprocess.run(["make", "-s", "-C", str(out)], check=True, capture_output=True)
+    replay = subprocess.run([str(out / "controller_demo")], input=log.read_text(), capture_output=True, text=True,
+                            check=True)
+    c_rows = list(csv.DictReader(replay.stdout.splitlines()))
+    py_rows = list(csv.DictReader(log.read_text().splitlines()))
+    assert len(c_rows) == len(py_rows) > 100
+    assert max(abs(float(c["delta_r"]) - float(p["delta_r"])) for c, p in zip(c_rows, py_rows, strict=True)) < 1e-9
+
+
 def test_simulate_fig6_course_beats_heading_on_crosstrack(capsys):
     report = run_json(capsys, "simulate", "--scenario", "fig6", "--distance", "1500", "--wind-speed", "5")
     runs = report["controllers"]
@@ -271,9 +295,8 @@ def test_simulate_fig6_course_beats_heading_on_crosstrack(capsys):
 
 
 def test_simulate_gains_file_overrides_the_closed_loop_defaults(tmp_path, capsys):
-    import dataclasses
-
-    from sailopt.pipeline import PIPELINE_GAINS, run_scenario
+    from sailopt.closed_loop import run_scenario
+    from sailopt.control import ControllerGains
 
     paper = tmp_path / "paper.toml"
     paper.write_text("tau_blend = 0.0\n")
@@ -281,7 +304,7 @@ def test_simulate_gains_file_overrides_the_closed_loop_defaults(tmp_path, capsys
     default = run_json(capsys, *argv)["controllers"]["switching"]
     report = run_json(capsys, *argv, "--gains", str(paper))["controllers"]["switching"]
     expected = run_scenario(
-        "fig7", ["switching"], distance_m=300.0, gains=dataclasses.replace(PIPELINE_GAINS, tau_blend=0.0)
+        "fig7", ["switching"], distance_m=300.0, gains=ControllerGains(tau_blend=0.0)
     ).runs["switching"]
     assert report["rudder_tv_first5s_rad"] == pytest.approx(expected.rudder_tv_first5s_rad, rel=1e-12)
     assert report["rudder_tv_first5s_rad"] > default["rudder_tv_first5s_rad"]  # the paper's blend is busier

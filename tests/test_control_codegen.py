@@ -28,7 +28,6 @@ from sailopt.control.codegen import (
 )
 from sailopt.errors import CodegenError
 
-
 finite = st.floats(-4.0, 4.0)
 measurement_strategy = st.fixed_dictionaries({n: finite for n in MEASUREMENT_NAMES})
 special = st.sampled_from([0.0, math.nan, math.inf, -math.inf, 1e-300, 1e300, -1e15, 1e17, 100.0, 3.5])
@@ -94,7 +93,7 @@ def test_c_matches_symbolic_over_a_sequence(library, steps, g):
 
 def test_step_accepts_sequences_and_rejects_bad_measurements(library):
     c = CompiledController(library=library)
-    m = dict(psi=0.1, omega=0.0, v_north=1.0, v_west=0.0, phi=0.0, gamma_r=0.2, omega_r=0.0)
+    m = {"psi": 0.1, "omega": 0.0, "v_north": 1.0, "v_west": 0.0, "phi": 0.0, "gamma_r": 0.2, "omega_r": 0.0}
     by_name = c.step(m | {"t": 3.0})  # extra keys are ignored
     c.reset()
     assert c.step([m[n] for n in MEASUREMENT_NAMES]) == by_name
@@ -111,7 +110,7 @@ def test_generated_code_is_standalone_and_prefixed(tmp_path, library):
     for f in files:
         includes |= set(re.findall(r"#include\s*[<\"]([^>\"]+)[>\"]", f.read_text()))
     assert includes <= {"math.h", "stddef.h", "sailopt_ctrl.h", "sailopt_controller.h"}
-    nm = subprocess.run(["nm", "-D", "--defined-only", library], capture_output=True, text=True)
+    nm = subprocess.run(["nm", "-D", "--defined-only", library], capture_output=True, text=True, check=False)
     if nm.returncode != 0:
         pytest.skip("nm not available")
     symbols = [line.split()[-1] for line in nm.stdout.splitlines() if line.strip()]

@@ -37,6 +37,7 @@ def build_export(out: Path, gains=None) -> Path:
         capture_output=True,
         text=True,
         env=CLEAN_ENV,
+        check=False,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "warning" not in (proc.stdout + proc.stderr).lower()
@@ -49,7 +50,7 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def run_demo(demo: Path, text: str) -> subprocess.CompletedProcess:
-    return subprocess.run([str(demo)], input=text, capture_output=True, text=True, env=CLEAN_ENV)
+    return subprocess.run([str(demo)], input=text, capture_output=True, text=True, env=CLEAN_ENV, check=False)
 
 
 def random_rows(n: int, seed: int) -> list[dict[str, float]]:
@@ -170,6 +171,7 @@ def test_export_needs_no_casadi_at_build_time(tmp_path):
         capture_output=True,
         text=True,
         env=CLEAN_ENV,
+        check=False,
     )
     assert proc.returncode == 0, proc.stderr
     for f in moved.glob("*.[ch]"):
@@ -235,7 +237,7 @@ def test_gains_validation(field, value):
 
 
 def test_tau_blend_zero_is_allowed():
-    assert ControllerGains().tau_blend == 0.0  # the paper's blend by default
+    assert ControllerGains().tau_blend == 5.0  # the closed loop's lagged blend by default
     assert ControllerGains(tau_blend=0.0).tau_blend == 0.0
 
 

@@ -15,6 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from sailopt.closed_loop import run_scenario
 from sailopt.control import (
     DIAGNOSTIC_NAMES,
     MEASUREMENT_NAMES,
@@ -24,7 +25,6 @@ from sailopt.control import (
     SymbolicController,
 )
 from sailopt.control.symbolic import ANGLE_LIMIT, HEEL_LIMIT
-from sailopt.pipeline import run_scenario
 from sailopt.sim.sensors import BAD_SAMPLES
 
 GAINS = ControllerGains()
@@ -121,7 +121,7 @@ def test_guard_rejects_exactly_the_implausible_samples(m, state):
 )
 def test_each_limit_of_the_default_gains(name, outside, inside):
     """Just beyond each documented default limit: rejected; just inside it: accepted."""
-    m = dict(psi=0.0, omega=0.0, v_north=1.0, v_west=0.0, phi=0.0, gamma_r=0.0, omega_r=0.0)
+    m = {"psi": 0.0, "omega": 0.0, "v_north": 1.0, "v_west": 0.0, "phi": 0.0, "gamma_r": 0.0, "omega_r": 0.0}
     assert SymbolicController().step(m | {name: outside})[1] == ControlStatus.INVALID_INPUT
     assert not SymbolicController().step(m | {name: inside})[1] & ControlStatus.INVALID_INPUT
 
@@ -129,7 +129,7 @@ def test_each_limit_of_the_default_gains(name, outside, inside):
 def test_a_velocity_jump_is_rejected_once_then_accepted():
     """One GPS jump of 3 m/s in a period (30 m/s² > 1 g): rejected; the next sample restarts the filter."""
     ctrl = SymbolicController()
-    m = dict(psi=0.0, omega=0.0, v_north=1.0, v_west=0.0, phi=0.0, gamma_r=0.1, omega_r=0.0)
+    m = {"psi": 0.0, "omega": 0.0, "v_north": 1.0, "v_west": 0.0, "phi": 0.0, "gamma_r": 0.1, "omega_r": 0.0}
     ctrl.step(m)
     assert ctrl.step(m | {"v_north": 4.0})[1] == ControlStatus.INVALID_INPUT
     _, status, diag = ctrl.step(m | {"v_north": 4.0})  # it persists: a real change, taken
@@ -154,8 +154,8 @@ def test_c_hat_stays_within_its_bound(c_hat):
     freeze ĉ first, the rudder being saturated); an estimate beyond it is used clipped."""
     ctrl = SymbolicController(ControllerGains(anti_windup=False))
     ctrl.state = [c_hat, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
-    m = dict(psi=0.0, omega=2.9 * math.copysign(1.0, c_hat), v_north=1.0, v_west=0.0, phi=0.0, gamma_r=0.0,
-             omega_r=0.0)
+    m = {"psi": 0.0, "omega": 2.9 * math.copysign(1.0, c_hat), "v_north": 1.0, "v_west": 0.0, "phi": 0.0,
+         "gamma_r": 0.0, "omega_r": 0.0}
     for _ in range(50):
         _, status, diag = ctrl.step(m)
         assert abs(diag["c_hat"]) <= GAINS.c_hat_max and abs(ctrl.state[0]) <= GAINS.c_hat_max

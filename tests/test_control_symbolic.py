@@ -62,22 +62,22 @@ def inputs_at(psi, omega, v_long, v_lat, dv_long, dv_lat, gamma_r, omega_r, c_ha
     returns dv again and the law uses the carried blend weight ``blend``.
     """
     v_north, v_west = nwu_velocity(psi, v_long, v_lat)
-    x = dict(
-        psi=psi,
-        omega=omega,
-        v_north=v_north,
-        v_west=v_west,
-        phi=phi,
-        gamma_r=gamma_r,
-        omega_r=omega_r,
-        c_hat=c_hat,
-        v_long_prev=0.0,
-        v_lat_prev=0.0,
-        dv_long=dv_long,
-        dv_lat=dv_lat,
-        blend=0.0,
-        have_prev=0.0,
-    )
+    x = {
+        "psi": psi,
+        "omega": omega,
+        "v_north": v_north,
+        "v_west": v_west,
+        "phi": phi,
+        "gamma_r": gamma_r,
+        "omega_r": omega_r,
+        "c_hat": c_hat,
+        "v_long_prev": 0.0,
+        "v_lat_prev": 0.0,
+        "dv_long": dv_long,
+        "dv_lat": dv_lat,
+        "blend": 0.0,
+        "have_prev": 0.0,
+    }
     if blend is not None:
         x.update(v_long_prev=v_long - dt * dv_long, v_lat_prev=v_lat - dt * dv_lat, blend=blend, have_prev=1.0)
     return x
@@ -178,6 +178,7 @@ gains_strategy = st.builds(
     anti_windup=st.booleans(),
     j33=st.floats(1.0, 200.0),
     sigma_r=st.floats(1.0, 200.0),
+    max_accel=st.just(1e3),  # the drawn previous velocities are all plausible: the guard has its own tests
 )
 
 angle = st.floats(-math.pi, math.pi)
@@ -189,22 +190,22 @@ def inputs_strategy(draw):
     v_long = draw(st.floats(0.2, 3.0))
     v_lat = draw(st.floats(-0.5, 0.5))
     v_north, v_west = nwu_velocity(psi, v_long, v_lat)
-    return dict(
-        psi=psi,
-        omega=draw(st.floats(-1.0, 1.0)),
-        v_north=v_north,
-        v_west=v_west,
-        phi=draw(st.floats(-0.6, 0.6)),
-        gamma_r=draw(angle),
-        omega_r=draw(st.floats(-0.2, 0.2)),
-        c_hat=draw(st.floats(-0.5, 0.5)),
-        v_long_prev=v_long + draw(st.floats(-0.1, 0.1)),
-        v_lat_prev=v_lat + draw(st.floats(-0.1, 0.1)),
-        dv_long=draw(st.floats(-1.0, 1.0)),
-        dv_lat=draw(st.floats(-1.0, 1.0)),
-        blend=draw(st.floats(0.0, 1.0)),
-        have_prev=draw(st.sampled_from([0.0, 1.0])),
-    )
+    return {
+        "psi": psi,
+        "omega": draw(st.floats(-1.0, 1.0)),
+        "v_north": v_north,
+        "v_west": v_west,
+        "phi": draw(st.floats(-0.6, 0.6)),
+        "gamma_r": draw(angle),
+        "omega_r": draw(st.floats(-0.2, 0.2)),
+        "c_hat": draw(st.floats(-0.5, 0.5)),
+        "v_long_prev": v_long + draw(st.floats(-0.1, 0.1)),
+        "v_lat_prev": v_lat + draw(st.floats(-0.1, 0.1)),
+        "dv_long": draw(st.floats(-1.0, 1.0)),
+        "dv_lat": draw(st.floats(-1.0, 1.0)),
+        "blend": draw(st.floats(0.0, 1.0)),
+        "have_prev": draw(st.sampled_from([0.0, 1.0])),
+    }
 
 
 # --------------------------------------------------------------------------- equations
@@ -362,14 +363,14 @@ def test_lagged_blend_rises_with_its_time_constant_and_falls_at_once(tau, dt, v_
     fast, slow = v_crit + 1.5, max(v_crit - 0.5, 0.1)
 
     def step(v_long, state):
-        x = dict(psi=0.0, omega=0.0, v_north=v_long, v_west=0.2, phi=0.0, gamma_r=0.0, omega_r=0.0)
+        x = {"psi": 0.0, "omega": 0.0, "v_north": v_long, "v_west": 0.2, "phi": 0.0, "gamma_r": 0.0, "omega_r": 0.0}
         _, state_next, _, diag = evaluate(x | dict(zip(STATE_NAMES, state)), g)
         return [state_next[n] for n in STATE_NAMES], diag
 
     state, diag = step(0.0, initial_state())
     assert diag["blend"] == pytest.approx(ref.sig(0.0), rel=1e-12)
     b0 = diag["blend"]
-    n = int(math.ceil(2 * tau / dt))
+    n = math.ceil(2 * tau / dt)
     for k in range(1, n + 1):
         state, diag = step(fast, state)
         expected = ref.sig(fast) + (b0 - ref.sig(fast)) * math.exp(-(k - 1) * dt / tau)
@@ -398,7 +399,7 @@ def test_heading_limit_gamma_is_psi(x, v_long, v_lat):
 @given(x=inputs_strategy(), v_long=st.floats(0.05, 3.0), v_lat=st.floats(-3.0, 3.0))
 def test_course_limit_gamma_is_nwu_course(x, v_long, v_lat):
     assume(math.hypot(v_long, v_lat) > 0.1 and abs(v_lat) / math.hypot(v_long, v_lat) < 0.999)
-    g = ControllerGains(v_crit=-1e3)
+    g = ControllerGains(v_crit=-1e3, tau_blend=0.0)  # the paper's instantaneous blend
     set_velocity(x, v_long, v_lat)
     diag = evaluate(x, g)[3]
     course = math.atan2(x["v_west"], x["v_north"])
@@ -516,13 +517,13 @@ def simulate_design_model(
     g = ctrl.gains
     psi, omega = psi0, 0.0
     out = []
-    n = int(round(t_end / g.dt))
+    n = round(t_end / g.dt)
     for k in range(n):
         t = k * g.dt
         vl, vt = velocity(t)
         vn, vw = nwu_velocity(psi, vl, vt)
         delta_r, status, diag = ctrl.step(
-            dict(psi=psi, omega=omega, v_north=vn, v_west=vw, phi=0.0, gamma_r=gamma_r, omega_r=0.0)
+            {"psi": psi, "omega": omega, "v_north": vn, "v_west": vw, "phi": 0.0, "gamma_r": gamma_r, "omega_r": 0.0}
         )
         v_true = diag["lyapunov_v2"] + (c - diag["c_hat"]) ** 2 / (2 * g.k_p * g.k_i_omega)
         out.append((t, diag["gamma_tilde"], diag["c_hat"], v_true, int(status)))
@@ -546,9 +547,9 @@ def simulate_design_model(
 
 # (gain overrides, initial heading error small enough for the rudder not to saturate)
 CLOSED_LOOP_GAINS = [
-    (dict(), 0.8),
-    (dict(k_omega_d=0.6, k_p=0.3, k_d=1.2, k_i_omega=0.2), 1.2),
-    (dict(k_omega_d=2.0, k_p=1.5, k_d=3.0, k_i_omega=1.0, sigma_r=30.0), 0.5),
+    ({}, 0.8),
+    ({"k_omega_d": 0.6, "k_p": 0.3, "k_d": 1.2, "k_i_omega": 0.2}, 1.2),
+    ({"k_omega_d": 2.0, "k_p": 1.5, "k_d": 3.0, "k_i_omega": 1.0, "sigma_r": 30.0}, 0.5),
 ]
 
 
@@ -560,12 +561,13 @@ def test_closed_loop_design_model_converges_with_decreasing_lyapunov(
 ):
     """Also with the ĉ bound just above the true c = 0.15: the projection keeps V̇ <= 0."""
     v_crit = {"course": -1e3, "heading": math.inf, "switching": 0.5}[mode]
-    g = ControllerGains(dt=0.02, v_crit=v_crit, c_hat_max=c_hat_max, **overrides)
+    # A 35° rudder: psi0 was chosen to stay below saturation with it, as the paper's argument needs.
+    g = ControllerGains(dt=0.02, v_crit=v_crit, c_hat_max=c_hat_max, delta_max=math.radians(35.0), **overrides)
     ctrl = CompiledController(g, library=library)
     c = 0.15
     # Constant body velocity with 6 deg of leeway: ω_γ = 0, so the paper's V̇ <= 0 applies.
     trace = simulate_design_model(ctrl, c, lambda t: (2.0, 0.21), t_end=80.0, psi0=psi0)
-    t, gt, c_hat, v, status = trace.T
+    _, gt, c_hat, v, status = trace.T
     assert not np.any(status.astype(int) & int(ControlStatus.RUDDER_SATURATED))
     assert abs(gt[-1]) < 1e-3
     assert abs(c_hat[-1] - c) < 2e-3
@@ -600,7 +602,7 @@ def test_closed_loop_through_the_switch_while_accelerating(library, tau_blend):
         return speed * math.cos(0.12), speed * math.sin(0.12)
 
     trace = simulate_design_model(ctrl, 0.05, velocity, t_end=120.0, psi0=0.6)
-    t, gt, c_hat, v, status = trace.T
+    _, gt, c_hat, _, _ = trace.T
     assert abs(gt[-1]) < 2e-3
     assert abs(c_hat[-1] - 0.05) < 5e-3
 
@@ -627,7 +629,7 @@ def test_switching_transient_is_compensated_by_omega_gamma(library, tau_blend):
         # A previous sample dt V̇ behind: the filter hands the law V̇ exactly.
         ctrl.state = [c_hat, v_long - g.dt * a_long, v_lat - g.dt * a_lat, a_long, a_lat, blend, 1.0]
         delta_r, status, diag = ctrl.step(
-            dict(psi=psi, omega=omega, v_north=vn, v_west=vw, phi=0.0, gamma_r=0.0, omega_r=0.0)
+            {"psi": psi, "omega": omega, "v_north": vn, "v_west": vw, "phi": 0.0, "gamma_r": 0.0, "omega_r": 0.0}
         )
         assert not status & ControlStatus.RUDDER_SATURATED
         c_hat, blend = ctrl.state[0], ctrl.state[STATE_NAMES.index("blend")]

@@ -103,6 +103,27 @@ def test_gpx_wraps_longitudes(route, tmp_path):
     np.testing.assert_allclose(lons, route.lon, atol=1e-9)
 
 
+def test_track_gpx_is_gpx_11(tmp_path):
+    from sailopt.routing.export import write_gpx_track
+
+    time = DEPART + np.array([0, 10, 20]).astype("timedelta64[s]")
+    path = write_gpx_track(np.array([45.5, 45.5001, 45.6]), np.array([355.0, -4.99, 10.0]), time,
+                           tmp_path / "track.gpx", name="sailed")
+    root = ET.parse(path).getroot()
+    assert root.tag == f"{G}gpx" and root.get("version") == "1.1"
+    assert [_local(c.tag) for c in root] == ["trk"]
+    (trk,) = root
+    assert trk.find(f"{G}name").text == "sailed"
+    points = trk.findall(f"{G}trkseg/{G}trkpt")
+    assert [(p.get("lat"), p.get("lon")) for p in points] == [
+        ("45.5000000", "-5.0000000"), ("45.5001000", "-4.9900000"), ("45.6000000", "10.0000000")]
+    assert [p.find(f"{G}time").text for p in points] == [
+        "2026-03-04T06:00:00Z", "2026-03-04T06:00:10Z", "2026-03-04T06:00:20Z"]
+    with pytest.raises(ValueError):
+        write_gpx_track(np.zeros(2), np.zeros(3), time, tmp_path / "bad.gpx")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["track.gpx"]
+
+
 def test_geojson(route, tmp_path):
     data = json.loads(write_geojson(route, tmp_path / "route.geojson").read_text())
     assert data["type"] == "FeatureCollection"
@@ -162,7 +183,7 @@ def test_writes_are_atomic(route, tmp_path, monkeypatch):
 
 
 def test_route_map(tmp_path):
-    from sailopt.plotting_route import plot_route_map
+    from sailopt.plotting import plot_route_map, save_figure
 
     rng = np.random.default_rng(0)
     lat = np.r_[43.0, 43.25, rng.uniform(43.0, 43.25, 60)]
@@ -173,8 +194,8 @@ def test_route_map(tmp_path):
     wind = WindField.uniform(7.0, 10.0, lat_range=(42.5, 44.0), lon_range=(4.5, 6.0),
                              time_range=(DEPART, DEPART + np.timedelta64(3, "D")), resolution_deg=0.25)
     route = fastest_route(graph, wind, robotic_sailboat_polar(), DEPART, [0, 1])
-    out = plot_route_map(route, tmp_path / "map.png", wind=wind, graph=graph, title="test")
+    out = save_figure(plot_route_map(route, wind=wind, graph=graph, title="test"), tmp_path / "map.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    bare = plot_route_map(route, tmp_path / "bare.svg", coastline=False)
+    bare = save_figure(plot_route_map(route, coastline=False), tmp_path / "bare.svg")
     assert b"<svg" in bare.read_bytes()[:500]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bare.svg", "map.png"]

@@ -550,8 +550,8 @@ BAD_SAMPLES = [
 def test_bad_samples_hold_the_last_direction_and_change_nothing(bad):
     """A planner fed one bad sample answers every later sample as one that skipped it."""
     def sample(t):  # veering wind, boat sailing along the line
-        return dict(x_m=1.5 * t, y_m=0.1 * t, psi_rad=0.05, wind_x=-6.0 * math.cos(0.01 * t),
-                    wind_y=-6.0 * math.sin(0.01 * t), velocity_nwu=(1.5, 0.1))
+        return {"x_m": 1.5 * t, "y_m": 0.1 * t, "psi_rad": 0.05, "wind_x": -6.0 * math.cos(0.01 * t),
+                "wind_y": -6.0 * math.sin(0.01 * t), "velocity_nwu": (1.5, 0.1)}
 
     skipping, faulty = planner(), planner()
     last = None

@@ -415,11 +415,11 @@ def test_invalid_expedition_names_file_and_line(tmp_path, text, line):
 
 
 def test_plot_polar_writes_image(tmp_path):
-    from sailopt.plotting import plot_polar
+    from sailopt.plotting import plot_polar, save_figure
 
-    png = plot_polar(robotic_sailboat_polar(), tmp_path / "polar.png", title="robot")
+    png = save_figure(plot_polar(robotic_sailboat_polar(), title="robot"), tmp_path / "polar.png")
     assert png == tmp_path / "polar.png"
     assert png.read_bytes().startswith(b"\x89PNG")
-    svg = plot_polar(SMALL, tmp_path / "polar.svg", tws_kn=[6, 10])
+    svg = save_figure(plot_polar(SMALL, tws_kn=[6, 10]), tmp_path / "polar.svg")
     assert b"<svg" in svg.read_bytes()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["polar.png", "polar.svg"]

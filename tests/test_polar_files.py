@@ -45,7 +45,7 @@ def test_known_values_certificate_table(polars_dir):
     assert polar.speed_kn(30.0, 90.0) == pytest.approx(7.1)  # held above 20 kn
     assert polar.beat_angle_deg(10.0) == pytest.approx(52.0)
     assert polar.run_angle_deg(10.0) == pytest.approx(180.0)
-    angle, vmg = polar.best_vmg(10.0 * KNOT_MS)
+    _, vmg = polar.best_vmg(10.0 * KNOT_MS)
     assert vmg == pytest.approx(5.7 * np.cos(np.radians(52.0)) * KNOT_MS)
 
 

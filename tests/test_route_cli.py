@@ -163,7 +163,7 @@ def test_cli_as_subprocess_fails_cleanly(tmp_path, repo_root):
     out = tmp_path / "r.gpx"
     proc = subprocess.run(
         [sys.executable, "-m", "sailopt.cli", "route", "--quiet", "--start", "47.0,-1.5", "--out", str(out)],
-        capture_output=True, text=True, cwd=repo_root, timeout=120,
+        capture_output=True, text=True, cwd=repo_root, timeout=120, check=False,
     )
     assert proc.returncode == 2
     assert proc.stdout == ""
@@ -173,7 +173,7 @@ def test_cli_as_subprocess_fails_cleanly(tmp_path, repo_root):
 
 
 def test_map_labels_longitudes_in_plus_minus_180():
-    from sailopt.plotting_route import _lon_formatter
+    from sailopt.plotting.route_map import _lon_formatter
 
     label = _lon_formatter(350.5, 357.7)  # the sample passage, stored 0-360 by the forecast
     assert [label(x, 0) for x in (351.0, 356.5, 360.0)] == ["\u22129", "\u22123.5", "0"]

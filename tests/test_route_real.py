@@ -10,6 +10,7 @@ shapely along each leg's great circle. Skips when the shared data are absent.
 
 from __future__ import annotations
 
+import itertools
 import struct
 import zipfile
 from pathlib import Path
@@ -43,7 +44,7 @@ def read_polygon_rings(zip_path: str | Path) -> list[np.ndarray]:
             parts = np.frombuffer(data, "<i4", n_parts, content + 44)
             points = np.frombuffer(data, "<f8", 2 * n_points, content + 44 + 4 * n_parts).reshape(n_points, 2)
             bounds = [*parts.tolist(), n_points]
-            rings.extend(points[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True))
+            rings.extend(points[a:b] for a, b in itertools.pairwise(bounds))
         pos = content + 2 * length_words
     return rings
 

@@ -8,21 +8,17 @@ import numpy as np
 import pytest
 
 from sailopt.dynamics import BoatParams
+from sailopt.sail_trim import OptimalSailTrim, ardupilot_trim, jaulin_trim, piecewise_linear_trim
 from sailopt.sim import (
     ForecastWind,
     HeadingHoldController,
     Measurement,
-    OptimalSailTrim,
     SensorNoise,
     Sensors,
     Simulator,
     UniformWind,
-    ardupilot_trim,
-    jaulin_trim,
-    piecewise_linear_trim,
     steady_state,
 )
-from sailopt.sim.plots import plot_simulation
 from sailopt.weather.windfield import WindField
 
 P = BoatParams()
@@ -189,7 +185,9 @@ def test_dataset_and_plot(tmp_path):
         assert key in ds
     assert ds.sizes["control_time"] == 100
     assert float(ds["wind_y"][0]) == pytest.approx(-4.0)
-    out = plot_simulation(ds, tmp_path / "run.png", title="test")
+    from sailopt.plotting import plot_simulation, save_figure
+
+    out = save_figure(plot_simulation(ds, title="test"), tmp_path / "run.png")
     assert out.read_bytes()[:4] == b"\x89PNG"
 
 

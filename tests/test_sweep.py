@@ -22,17 +22,17 @@ import xarray as xr
 
 from sailopt.boat import robotic_sailboat_polar
 from sailopt.errors import NoRouteError, OutOfDomainError, SailoptError
+from sailopt.plotting import plot_sweep, save_figure
 from sailopt.routing.obstacles import LineObstacle, Obstacles
 from sailopt.routing.passage import DETOURS, coarse_roadmap
 from sailopt.routing.planner import plan_route
 from sailopt.routing.search import fastest_route
-from sailopt.sweep import (
+from sailopt.routing.sweep import (
     LOOPBACK_HTTP,
     RUN_COLUMNS,
     SweepError,
     departure_times,
     parse_duration,
-    plot_sweep,
     run_sweep,
 )
 from sailopt.weather import open_forecast
@@ -201,7 +201,7 @@ def test_bad_member_reported_by_name_others_complete(sweep, members) -> None:
 
 
 def test_bad_member_is_logged(client, members, polar, caplog) -> None:
-    with caplog.at_level(logging.WARNING, logger="sailopt.sweep"):
+    with caplog.at_level(logging.WARNING, logger="sailopt.routing.sweep"):
         result = run_sweep(SAMPLE, polar, POINTS, members=[members["bad"]], nodes=NODES, client=client,
                            depart_from="2026-01-15T00:00", depart_to="2026-01-15T00:00", every="1h")
     assert any(str(members["bad"]) in message for message in caplog.messages)
@@ -242,7 +242,7 @@ def test_no_departure_routes(client, polar, tmp_path) -> None:
     assert result.runs["error"].str.contains("no route").all()
     assert result.best is None and result.to_dict()["best"] is None
     assert not result.by_departure()["eligible"].any()
-    assert plot_sweep(result, tmp_path / "empty.png").stat().st_size > 0
+    assert save_figure(plot_sweep(result), tmp_path / "empty.png").stat().st_size > 0
 
 
 def test_to_dict_is_json(sweep, members) -> None:
@@ -276,7 +276,7 @@ def test_write_csv_nc_and_plot(sweep, tmp_path) -> None:
 
     with pytest.raises(SweepError, match=r"\.csv or \.nc"):
         sweep.write(tmp_path / "sweep.xlsx")
-    png = plot_sweep(sweep, tmp_path / "sweep.png")
+    png = save_figure(plot_sweep(sweep), tmp_path / "sweep.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv", "sweep.nc", "sweep.png"]
 
@@ -287,7 +287,7 @@ def test_argument_errors(client, polar, monkeypatch) -> None:
                   depart_from="2026-01-22T00:00", depart_to="2026-01-23T06:00", every="6h")
     with pytest.raises(SweepError, match="not both"):
         run_sweep(SAMPLE, polar, POINTS, nodes=NODES, client=client, scheduler="tcp://127.0.0.1:1", **WINDOW)
-    monkeypatch.setattr("sailopt.sweep.CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr("sailopt.routing.sweep.CONNECT_TIMEOUT_S", 1.0)
     started = time.perf_counter()
     with pytest.raises(SweepError, match="cannot connect"):
         run_sweep(SAMPLE, polar, POINTS, nodes=NODES, scheduler="tcp://127.0.0.1:1", **WINDOW)
@@ -350,6 +350,6 @@ def test_sweep_through_dask_scheduler_and_worker(loopback_scheduler, sweep, memb
 
 
 def test_import_is_light() -> None:
-    code = "import sys, sailopt.sweep; print(sorted(m for m in ('dask', 'distributed', 'ompl') if m in sys.modules))"
+    code = "import sys, sailopt.routing.sweep; print(sorted(m for m in ('dask', 'distributed', 'ompl') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
     assert out.stdout.strip() == "[]"

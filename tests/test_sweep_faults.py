@@ -19,7 +19,7 @@ from test_sweep import CLUSTER_TIMEOUT_S, NODES, POINTS, SAMPLE, dask_processes
 
 from sailopt.boat import ROBOTIC_SAILBOAT_POLAR_PATH, robotic_sailboat_polar
 from sailopt.cli import main
-from sailopt.sweep import LOOPBACK_HTTP, ClusterLostError, SailoptError, run_sweep
+from sailopt.routing.sweep import LOOPBACK_HTTP, ClusterLostError, SailoptError, run_sweep
 
 distributed = pytest.importorskip("distributed")
 
@@ -134,7 +134,7 @@ def test_runs_whose_workers_die_on_each_try_are_lost(reference, polar) -> None:
 def test_losing_every_worker_keeps_the_finished_runs(reference, polar, monkeypatch, loss) -> None:
     # "scale to 0": the scheduler stays, with no worker, until the sweep stops waiting for one;
     # "close": the scheduler goes too, and the client cancels what was left.
-    monkeypatch.setattr("sailopt.sweep.CONNECT_TIMEOUT_S", NO_WORKER_WAIT_S)
+    monkeypatch.setattr("sailopt.routing.sweep.CONNECT_TIMEOUT_S", NO_WORKER_WAIT_S)
     with worker_processes(2) as (cluster, own):
         lose = (lambda: cluster.scale(0)) if loss == "scale to 0" else cluster.close
         with pytest.raises(ClusterLostError) as caught:
@@ -151,7 +151,7 @@ def test_losing_every_worker_keeps_the_finished_runs(reference, polar, monkeypat
 def test_cli_writes_the_partial_table_and_exits_2(reference, tmp_path, monkeypatch, capsys) -> None:
     # A scheduler whose only worker (no nanny) is killed when the first result arrives: nothing
     # comes back, the sweep stops waiting after CONNECT_TIMEOUT_S.
-    monkeypatch.setattr("sailopt.sweep.CONNECT_TIMEOUT_S", NO_WORKER_WAIT_S)
+    monkeypatch.setattr("sailopt.routing.sweep.CONNECT_TIMEOUT_S", NO_WORKER_WAIT_S)
     out = tmp_path / "runs.csv"
     with dask_processes(tmp_path, "--no-nanny") as (address, worker):
 

@@ -1,12 +1,17 @@
-"""Tests of the synthetic GFS-structured sample ``weather_samples/gfs-synthetic-biscay-0p25.grb2``
-and of its generator ``weather_samples/make_sample.py``.
+"""Tests of the shipped forecasts in ``weather_samples/``.
 
-Independent of ``sailopt.weather``: reads with cfgrib/eccodes directly. cfgrib is always given
-``indexpath=""`` so no ``.idx`` file is written next to the shipped sample.
+* the synthetic GFS-structured sample ``gfs-synthetic-biscay-0p25.grb2`` and its generator
+  ``make_sample.py``: independent of ``sailopt.weather``, read with cfgrib/eccodes directly;
+* the real NCEP GFS extract ``gfs-0p25-biscay-2025112906.grb2`` (the CLI's default forecast) and
+  its cut script ``cut_gfs_sample.py``: opened with ``sailopt.weather`` too, and compared with its
+  source in the shared real data when present (skipped otherwise).
+
+cfgrib is always given ``indexpath=""`` so no ``.idx`` file is written next to a shipped sample.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import sys
 from pathlib import Path
@@ -132,7 +137,7 @@ def test_cfgrib_structure(ds):
 def test_eccodes_keys_are_gfs_like():
     n = 0
     for h in _messages(SAMPLE):
-        g = lambda k: eccodes.codes_get(h, k)  # noqa: E731
+        g = functools.partial(eccodes.codes_get, h)
         n += 1
         assert g("editionNumber") == 2
         assert g("centre") == "kwbc" and g("subCentre") == 0
@@ -269,3 +274,157 @@ def test_model_has_no_nan_and_is_smooth_in_time(ms):
         if prev is not None:
             assert np.abs(u - prev[0]).max() < 6.0 and np.abs(v - prev[1]).max() < 6.0
         prev = (u, v)
+
+
+# ========================================================================================
+# The REAL NCEP GFS sample weather_samples/gfs-0p25-biscay-2025112906.grb2 (the CLI default)
+# and its cut script weather_samples/cut_gfs_sample.py
+# ========================================================================================
+REAL_SAMPLE = REPO_ROOT / "weather_samples" / "gfs-0p25-biscay-2025112906.grb2"
+CUT_SCRIPT = REPO_ROOT / "weather_samples" / "cut_gfs_sample.py"
+SAMPLE_README = REPO_ROOT / "weather_samples" / "README.md"
+REAL_SOURCE = "gfs-0p25-biscay-384h-2025112906.grb2"
+REAL_STEPS_H = [*range(121), *range(123, 385, 3)]  # hourly to +120 h, then 3-hourly: 209 steps
+REAL_SIZE = 639_321
+
+
+@pytest.fixture(scope="module")
+def cutter():
+    spec = importlib.util.spec_from_file_location("sailopt_cut_gfs_sample", CUT_SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def real_wind():
+    from sailopt.weather import open_forecast
+
+    return open_forecast(REAL_SAMPLE)
+
+
+@pytest.fixture
+def real_source(shared_data):
+    path = shared_data / "grib" / REAL_SOURCE
+    if not path.is_file():
+        pytest.skip(f"{path} not found")
+    return path
+
+
+def test_real_sample_is_the_cli_default_and_small():
+    from sailopt import cli
+
+    assert REPO_ROOT / cli.SAMPLE_FORECAST == REAL_SAMPLE
+    assert cli._default_sample() == REAL_SAMPLE
+    assert REAL_SAMPLE.stat().st_size == REAL_SIZE <= 2_000_000
+
+
+def test_real_sample_opens_with_sailopt_as_documented(real_wind):
+    w = real_wind
+    assert w.model == "GFS" and w.centre == "kwbc" and w.edition == 2
+    assert w.run_time == np.datetime64("2025-11-29T06:00")
+    assert w.steps == 209 == len(REAL_STEPS_H)
+    hours = (w.time - w.run_time) / np.timedelta64(1, "h")
+    np.testing.assert_array_equal(hours, REAL_STEPS_H)
+    assert w.time[0] == np.datetime64("2025-11-29T06:00") and w.time[-1] == np.datetime64("2025-12-15T06:00")
+    assert w.u.shape == w.v.shape == (209, 26, 39)
+    assert w.resolution_deg == pytest.approx(0.25)
+    lat = np.sort(np.asarray(w.lat, dtype=float))
+    lon = np.sort((np.asarray(w.lon, dtype=float) + 180.0) % 360.0 - 180.0)
+    assert (lat[0], lat[-1]) == (42.75, 49.0) and (lon[0], lon[-1]) == (-10.0, -0.5)
+    assert np.isfinite(w.u).all() and np.isfinite(w.v).all()
+    assert 20.0 < w.max_speed_ms() < 30.0  # a real winter week in the Bay of Biscay (25.7 m/s)
+    from sailopt import cli
+
+    # the CLI's default passages and the default departure (the first time) lie inside the file
+    for point in (cli.SAMPLE_START, cli.SAMPLE_GOAL, cli.SAMPLE_MISSION_START, cli.SAMPLE_MISSION_GOAL):
+        assert w.contains(w.time[0], *point), point
+
+
+def test_real_sample_is_10m_wind_only_in_gfs_messages():
+    n, order = 0, []
+    for h in _messages(REAL_SAMPLE):
+        g = functools.partial(eccodes.codes_get, h)
+        n += 1
+        assert g("editionNumber") == 2
+        assert g("centre") == "kwbc" and g("generatingProcessIdentifier") == 96
+        assert g("dataDate") == 20251129 and g("dataTime") == 600
+        assert g("discipline") == 0 and g("parameterCategory") == 2
+        assert g("parameterNumber") in (2, 3)
+        assert eccodes.codes_get_long(h, "typeOfFirstFixedSurface") == 103
+        assert g("typeOfLevel") == "heightAboveGround" and g("level") == 10
+        assert g("gridType") == "regular_ll" and (g("Ni"), g("Nj")) == (39, 26)
+        assert g("packingType") == "grid_simple"  # the source's packing, kept
+        order.append((g("step"), g("shortName")))
+    assert n == 2 * 209
+    assert order == [(s, name) for s in REAL_STEPS_H for name in ("10u", "10v")]
+    ds = xr.open_dataset(REAL_SAMPLE, engine="cfgrib", backend_kwargs={"indexpath": ""})
+    try:
+        assert set(ds.data_vars) == {"u10", "v10"}  # no filter needed: nothing else is in the file
+    finally:
+        ds.close()
+
+
+def test_readme_documents_the_real_sample():
+    text = " ".join(SAMPLE_README.read_text().replace("**", "").split())
+    for fact in (REAL_SAMPLE.name, REAL_SOURCE, "cut_gfs_sample.py", "2025-11-29 06z", "639 321 bytes",
+                 "209 steps", "42.75", "49.0", "10.0°W", "0.5°W", "public domain"):
+        assert fact in text, fact
+
+
+def _decoded(path):
+    return [(eccodes.codes_get(h, "step"), eccodes.codes_get(h, "shortName"), eccodes.codes_get_values(h))
+            for h in _messages(path)]
+
+
+def test_real_sample_values_equal_the_source(real_source, real_wind):
+    from sailopt.weather import open_forecast
+
+    source = {(step, name): values for step, name, values in _decoded(real_source) if name in ("10u", "10v")}
+    shipped = _decoded(REAL_SAMPLE)
+    assert len(shipped) == len(source) == 418
+    for step, name, values in shipped:
+        np.testing.assert_array_equal(values, source[(step, name)], err_msg=f"{name} +{step} h")
+    # and through sailopt, at the grid points and in between
+    full = open_forecast(real_source)
+    np.testing.assert_array_equal(real_wind.time, full.time)
+    np.testing.assert_array_equal(real_wind.u, full.u)
+    np.testing.assert_array_equal(real_wind.v, full.v)
+    for lat, lon, hours in ((47.3, -3.6, 0.0), (45.5, -5.0, 30.5), (43.7, -8.3, 200.0)):
+        when = real_wind.time[0] + np.timedelta64(int(hours * 3600), "s")
+        a, b = real_wind.sample(when, lat, lon), full.sample(when, lat, lon)
+        assert a.inside and (a.u, a.v) == (b.u, b.v)
+
+
+def test_cut_script_reproduces_the_shipped_file(cutter, real_source, tmp_path, monkeypatch):
+    out, steps = cutter.cut(real_source, tmp_path / "a.grb2")
+    assert steps == REAL_STEPS_H
+    assert out.read_bytes() == REAL_SAMPLE.read_bytes(), "rerun weather_samples/cut_gfs_sample.py"
+    # the default source follows SAILOPT_SHARED_DATA, as the tests do
+    monkeypatch.setenv("SAILOPT_SHARED_DATA", str(real_source.parents[1]))
+    assert cutter.default_source() == real_source
+    assert cutter.main(["--out", str(tmp_path / "b.grb2")]) == 0
+    assert (tmp_path / "b.grb2").read_bytes() == REAL_SAMPLE.read_bytes()
+    assert not list(tmp_path.glob("*.tmp")), "temporary file left behind"
+
+
+def test_cut_script_fails_cleanly_without_the_source(cutter, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("SAILOPT_SHARED_DATA", str(tmp_path / "nowhere"))
+    assert cutter.default_source() == tmp_path / "nowhere" / "grib" / REAL_SOURCE
+    assert cutter.main(["--out", str(tmp_path / "x.grb2")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "SAILOPT_SHARED_DATA" in err
+    assert list(tmp_path.iterdir()) == []
+    # a GRIB without 10 m wind is refused, and leaves nothing behind
+    (tmp_path / "src").mkdir()
+    other = tmp_path / "src" / "no-wind.grb2"
+    h = eccodes.codes_grib_new_from_samples("GRIB2")
+    try:
+        with open(other, "wb") as f:
+            eccodes.codes_write(h, f)
+    finally:
+        eccodes.codes_release(h)
+    assert cutter.main([str(other), "--out", str(tmp_path / "y.grb2")]) == 2
+    assert "no 10 m wind" in capsys.readouterr().err
+    assert not (tmp_path / "y.grb2").exists() and not list(tmp_path.glob("*.tmp"))

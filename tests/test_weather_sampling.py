@@ -179,7 +179,7 @@ def test_out_of_domain_raises_and_mask() -> None:
         "before": (T0 - HOUR, 42.0, 0.0),
         "after": (T0 + 7 * HOUR, 42.0, 0.0),
     }
-    for what, point in cases.items():
+    for point in cases.values():
         with pytest.raises(OutOfDomainError, match=r"point #1 .*outside the forecast domain \(lat 40\.\.44, lon -10\.\.4"):
             field.sample(np.array([T0, point[0]]), [42.0, point[1]], [0.0, point[2]])
     q_t = np.array([T0, T0, T0 - HOUR, T0 + 6 * HOUR, T0 + 3 * HOUR])

@@ -85,8 +85,8 @@ PACKING = "grid_complex_spatial_differencing"
 
 def grid() -> tuple[np.ndarray, np.ndarray]:
     """Latitudes (descending, as stored) and longitudes (-180..180, ascending) of the grid."""
-    nj = int(round((LAT_NORTH - LAT_SOUTH) / DLAT)) + 1
-    ni = int(round((LON_EAST - LON_WEST) / DLON)) + 1
+    nj = round((LAT_NORTH - LAT_SOUTH) / DLAT) + 1
+    ni = round((LON_EAST - LON_WEST) / DLON) + 1
     lats = LAT_NORTH - DLAT * np.arange(nj)
     lons = LON_WEST + DLON * np.arange(ni)
     return lats, lons
@@ -277,13 +277,13 @@ def _template():
         "shapeOfTheEarth": 6,
         "Ni": len(lons),
         "Nj": len(lats),
-        "latitudeOfFirstGridPoint": int(round(lats[0] * 1e6)),
-        "longitudeOfFirstGridPoint": int(round((lons[0] % 360.0) * 1e6)),
-        "latitudeOfLastGridPoint": int(round(lats[-1] * 1e6)),
-        "longitudeOfLastGridPoint": int(round((lons[-1] % 360.0) * 1e6)),
+        "latitudeOfFirstGridPoint": round(lats[0] * 1e6),
+        "longitudeOfFirstGridPoint": round((lons[0] % 360.0) * 1e6),
+        "latitudeOfLastGridPoint": round(lats[-1] * 1e6),
+        "longitudeOfLastGridPoint": round((lons[-1] % 360.0) * 1e6),
         "resolutionAndComponentFlags": 48,
-        "iDirectionIncrement": int(round(DLON * 1e6)),
-        "jDirectionIncrement": int(round(DLAT * 1e6)),
+        "iDirectionIncrement": round(DLON * 1e6),
+        "jDirectionIncrement": round(DLAT * 1e6),
         "scanningMode": 0,
     }
     for k, val in grid_keys.items():

@@ -199,15 +199,42 @@ class Polar:
         return np.radians(angles).reshape(shape), kn_to_ms(vmg_kn).reshape(shape)
 
     def beat_angle_deg(self, tws_kn: ArrayLike) -> np.ndarray:
-        """Best upwind VMG angle, degrees in [0, 90], for TWS in knots."""
+        """Best upwind VMG angle, degrees in [0, 90], for TWS in knots.
+
+        Parameters
+        ----------
+        tws_kn : array_like
+            True wind speed, knots.
+
+        Returns
+        -------
+        numpy.ndarray
+            The TWA of the best upwind VMG (:meth:`best_vmg`), degrees; the shape of ``tws_kn``.
+        """
         return np.degrees(self.best_vmg(kn_to_ms(tws_kn), upwind=True)[0])
 
     def run_angle_deg(self, tws_kn: ArrayLike) -> np.ndarray:
-        """Best downwind VMG angle, degrees in [90, 180], for TWS in knots."""
+        """Best downwind VMG angle, degrees in [90, 180], for TWS in knots.
+
+        Parameters
+        ----------
+        tws_kn : array_like
+            True wind speed, knots.
+
+        Returns
+        -------
+        numpy.ndarray
+            The TWA of the best downwind VMG (:meth:`best_vmg`), degrees; the shape of ``tws_kn``.
+        """
         return np.degrees(self.best_vmg(kn_to_ms(tws_kn), upwind=False)[0])
 
     def no_go_deg(self, tws_kn: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Limits of the zones where tacking or gybing beats sailing straight, degrees.
+
+        Parameters
+        ----------
+        tws_kn : array_like
+            True wind speed, knots.
 
         Returns
         -------

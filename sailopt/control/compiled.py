@@ -238,7 +238,22 @@ class CompiledController:
         self._lib.sailopt_controller_reset(self._mem)
 
     def step(self, measurement: MeasurementLike) -> StepResult:
-        """Run one control period (same contract as :meth:`SymbolicController.step`)."""
+        """Run one control period (same contract as :meth:`SymbolicController.step`).
+
+        Parameters
+        ----------
+        measurement : mapping or sequence
+            ψ (rad), ω (rad/s), v_north, v_west (m/s, NWU), φ (rad), γ_r (rad), ω_r (rad/s).
+
+        Returns
+        -------
+        delta_r : float
+            Rudder angle, rad, within ±``gains.delta_max``.
+        status : ControlStatus
+            Guard and saturation bits.
+        diagnostics : dict of str to float
+            :data:`DIAGNOSTIC_NAMES` → value.
+        """
         self._inputs[:] = _measurement_values(measurement)
         status = self._step_c()
         values = self._output_doubles.tolist()

@@ -5,6 +5,11 @@ The paper publishes no numbers, so the defaults below are chosen for a ~2 m robo
 the closed-loop tests in ``tests/test_control_symbolic.py`` check the paper's conclusions
 (γ̃ → 0, ĉ → c, a non-increasing Lyapunov function) for several gain sets.
 
+These defaults are the one gain set of sailopt: ``simulate``, ``mission`` and
+``export-controller`` all start from them (the closed loop then sets J33, σ_r, ``dt`` and
+V_crit from the boat, the control period and the scenario), so the exported C replays a
+default simulation. The paper's law is ``tau_blend = 0``.
+
 Linearising the closed loop of the design model (4), ψ̈ = u + c, about γ̃ = 0 with
 e = ω − ω_d and c̃ = c − ĉ gives
 
@@ -84,32 +89,43 @@ class ControllerGains:
     dt : float
         Control period, s. Default 0.1 (10 Hz, a usual GPS/IMU fusion rate).
     delta_max : float
-        Mechanical rudder limit, rad, in (0, π/2]. Default 0.61 rad (35°), below the stall
-        angle of a low-aspect rudder. Eq. (10) alone never exceeds π/4.
+        Rudder limit, rad, in (0, π/2]. Default 0.35 rad (20°): eq. (3)'s ``sin 2 δ_r`` holds
+        to 3 % up to 20° on the simulated rudder, whose flow stalls at 40° angle of attack. A
+        boat gathering way from rest drifts at 20–25° (course vs heading at 0.3 m/s), which
+        adds to the rudder angle: with 35° the rudder stalls, the boat rounds up into irons and
+        never leaves them (measured at TWA 60° and 75° in 4 m/s of wind); with 20° it bears
+        away and accelerates. Eq. (10) alone never exceeds π/4.
     v_min : float
         Speed below which |v| is replaced by v_min in χ and in eq. (10), m/s (the guard of
         the |v| → 0 singularity; χ then fades to 0, i.e. heading control). Default 0.05.
     tau_dv : float
         Time constant of the first-order filter on the finite-difference derivative of the
-        body-frame velocity (V̇_long, V̇_lat), s. Default 0.5 s = 5 control periods: it cuts a
-        0.02 m/s velocity noise differentiated at 10 Hz by a factor ~3 for 0.5 s of lag.
+        body-frame velocity (V̇_long, V̇_lat), s. Default 1 s = 10 control periods: with
+        Fig. 7's 0.02 m/s velocity noise a 0.5 s filter leaves a 9–12° standard deviation of
+        rudder noise on the course controllers at cruise (their drag costs 10–20 % of speed);
+        1 s halves it (4.6–5.1°) for 1 s of lag on V̇.
     tau_blend : float
         Time constant of a first-order lag on the blend weight, s (not in the paper; 0 = the
         paper's χ = (V_lat/|v|) sig(V_long − V_crit) exactly). With τ > 0 the weight b in
         χ = (V_lat/|v|) b follows ḃ = (sig − b)/τ, a controller state whose rate is known
         exactly, so ω_γ stays the exact rotation rate of γ̄^B and the Lyapunov argument is
         unchanged; the switch from heading to course then takes ≳ τ however hard the boat
-        accelerates. Default 0.
+        accelerates. Default 5 s: with the paper's instantaneous blend a boat gathering way
+        passes V_crit within a second, and the blend's feed-forward ω_γ turns the reference by
+        the drift angle (12–16°) in that second, a full rudder swing; 5 s is just above the yaw
+        loop's settling time (~4.3 s), so the reference moves no faster than the loop follows
+        (docs/paper.md, the lagged-blend study).
     anti_windup : bool
         Freeze the ĉ integration of eq. (8) while the rudder is saturated and the update
         would push it further into saturation (not in the paper; without it ĉ winds up while
         the boat is too slow for the rudder to act). Default True.
     j33 : float
-        Yaw inertia J33 including added mass, kg m². Default 33: the STDA 4 m boat's
-        1066 kg m² scaled by length⁵ to 2 m (Buehler et al., IRSC 2018).
+        Yaw inertia J33 including added mass, kg m². Default 40, the shipped robotic
+        sailboat's (:class:`sailopt.dynamics.BoatParams`; the STDA 4 m boat's 1066 kg m²
+        scaled by length⁵ to 2 m gives 33, Buehler et al., IRSC 2018).
     sigma_r : float
-        Rudder constant σ_r = ½ ρ_w S_r r_r C_1 of eq. (3), N m s²/m² (= kg). Default 15:
-        ½ · 1000 · 0.13 m² · 1.24 m · 1.5 for the STDA rudder, scaled by length³ to 2 m.
+        Rudder constant σ_r = ½ ρ_w S_r r_r C_1 of eq. (3), N m s²/m² (= kg). Default
+        17.02675, the shipped robotic sailboat's ``BoatParams().sigma_r``.
     max_speed : float
         Measurement guard: the largest plausible speed over ground |v|, m/s; a faster sample is
         rejected (``INVALID_INPUT``). Default 10 m/s: three times a 2 m boat's top speed plus a
@@ -137,13 +153,13 @@ class ControllerGains:
     v_crit: float = 0.5
     eps: float = 0.2
     dt: float = 0.1
-    delta_max: float = math.radians(35.0)
+    delta_max: float = math.radians(20.0)
     v_min: float = 0.05
-    tau_dv: float = 0.5
-    tau_blend: float = 0.0
+    tau_dv: float = 1.0
+    tau_blend: float = 5.0
     anti_windup: bool = True
-    j33: float = 33.0
-    sigma_r: float = 15.0
+    j33: float = 40.0
+    sigma_r: float = 17.02675
     max_speed: float = 10.0
     max_yaw_rate: float = 3.0
     max_accel: float = 10.0
@@ -186,11 +202,23 @@ class ControllerGains:
             )
 
     def to_vector(self) -> list[float]:
-        """Parameter vector of the symbolic/compiled controller, in :data:`GAIN_NAMES` order."""
+        """Parameter vector of the symbolic/compiled controller, in :data:`GAIN_NAMES` order.
+
+        Returns
+        -------
+        list of float
+            Every gain as a float (``anti_windup`` as 0.0 or 1.0), SI units as the fields.
+        """
         return [float(getattr(self, name)) for name in GAIN_NAMES]
 
     def as_dict(self) -> dict[str, Any]:
-        """Field name → value, in :data:`GAIN_NAMES` order."""
+        """Field name → value, in :data:`GAIN_NAMES` order.
+
+        Returns
+        -------
+        dict of str to float or bool
+            Every field's value as stored (SI units; ``anti_windup`` a bool).
+        """
         return {name: getattr(self, name) for name in GAIN_NAMES}
 
     @classmethod
@@ -198,6 +226,21 @@ class ControllerGains:
         cls, data: Mapping[str, Any], source: str = "gains", base: ControllerGains | None = None
     ) -> ControllerGains:
         """Build gains from a flat mapping; absent keys keep the defaults (or ``base``'s values).
+
+        Parameters
+        ----------
+        data : mapping of str to value
+            Gain name → value (SI units, as the fields); integers are taken as floats, except
+            for ``anti_windup``.
+        source : str
+            Where the mapping came from, prefixed to error messages.
+        base : ControllerGains, optional
+            Gains whose values fill the absent keys; the dataclass defaults when omitted.
+
+        Returns
+        -------
+        ControllerGains
+            The validated gains.
 
         Raises
         ------
@@ -225,6 +268,18 @@ class ControllerGains:
         """Read gains from a ``.toml`` or ``.json`` file of flat ``name = value`` pairs; absent keys
         keep the defaults (or ``base``'s values).
 
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The gains file; its suffix (``.toml`` or ``.json``) selects the format.
+        base : ControllerGains, optional
+            Gains whose values fill the absent keys; the dataclass defaults when omitted.
+
+        Returns
+        -------
+        ControllerGains
+            The validated gains.
+
         Raises
         ------
         ControllerConfigError
@@ -251,6 +306,16 @@ class ControllerGains:
 
     def to_file(self, path: str | os.PathLike[str]) -> Path:
         """Write all gains to ``path`` (``.toml`` or ``.json``, by suffix); returns the path.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write (overwritten); ``.toml`` or ``.json``.
+
+        Returns
+        -------
+        pathlib.Path
+            ``path`` as a :class:`~pathlib.Path`.
 
         Raises
         ------

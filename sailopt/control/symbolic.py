@@ -212,6 +212,10 @@ wrong), and eq. (10) has no meaning."""
 class ControlStatus(enum.IntFlag):
     """Bits of the controller's ``status`` output (0 = nominal)."""
 
+    # The signature numpydoc checks is EnumType.__call__'s (value, names, module, qualname, type,
+    # start, boundary: Enum's functional API), not parameters of this class.
+    # numpydoc ignore=PR01
+
     OK = 0
     INVALID_INPUT = 1
     LOW_SPEED = 2
@@ -225,7 +229,13 @@ class ControlStatus(enum.IntFlag):
 
 
 def initial_state() -> np.ndarray:
-    """State after a reset: ĉ(0) = 0 as in eq. (8), no previous velocity sample."""
+    """State after a reset: ĉ(0) = 0 as in eq. (8), no previous velocity sample.
+
+    Returns
+    -------
+    numpy.ndarray, shape (len(STATE_NAMES),)
+        Zeros, in :data:`STATE_NAMES` order.
+    """
     return np.zeros(len(STATE_NAMES))
 
 

@@ -236,7 +236,7 @@ class LocalPlannerParams:
 class LocalCommand:
     """Output of :meth:`PotentialFieldPlanner.step`.
 
-    Attributes
+    Parameters
     ----------
     gamma_r_rad : float
         Direction to follow, NWU yaw convention (rad, counter-clockwise from north), in
@@ -275,7 +275,7 @@ class LocalCommand:
 class PotentialTerms:
     """The potential over the candidate directions, term by term (dimensionless).
 
-    Attributes
+    Parameters
     ----------
     headings_rad : np.ndarray, shape (n,)
         Candidate directions, NWU yaw, rad, in ``[-pi, pi)``.
@@ -328,7 +328,7 @@ class PotentialFieldPlanner:
         Known obstacles, positions at ``t_s = 0`` of the clock passed to :meth:`step`.
     trim : callable
         Sail trim law ``trim(awa_rad) -> sheet angle (rad)``, e.g. one of
-        :mod:`sailopt.sim.sail_trim`; default ArduPilot's ``clamp(|AWA| - 25°, 0, 90°)``.
+        :mod:`sailopt.sail_trim`; default ArduPilot's ``clamp(|AWA| - 25°, 0, 90°)``.
 
     Raises
     ------
@@ -404,7 +404,20 @@ class PotentialFieldPlanner:
         return self._state.held
 
     def no_go_limits_rad(self, tws_ms: float) -> tuple[float, float]:
-        """Hard no-go limits ``(beat + margin, run - margin)`` on ``|TWA|`` at ``tws_ms`` (m/s), rad."""
+        """Hard no-go limits ``(beat + margin, run - margin)`` on ``|TWA|`` at ``tws_ms`` (m/s), rad.
+
+        Parameters
+        ----------
+        tws_ms : float
+            True wind speed, m/s; raised to the parameters' ``min_tws_ms`` when below it.
+
+        Returns
+        -------
+        beat_rad : float
+            Smallest ``|TWA|`` the planner will sail at, rad.
+        run_rad : float
+            Largest ``|TWA|`` the planner will sail at, rad.
+        """
         tws = max(float(tws_ms), self._params.min_tws_ms)
         return float(np.interp(tws, self._tws_table, self._beat_table)), float(
             np.interp(tws, self._tws_table, self._run_table)
@@ -431,6 +444,11 @@ class PotentialFieldPlanner:
             True wind velocity, NWU, m/s.
         moving_obstacles : sequence of MovingCircle
             Obstacles observed now (positions at ``t_s``).
+
+        Returns
+        -------
+        PotentialTerms
+            Each term of the potential at every candidate direction.
         """
         state = self._state
         position = np.array([x_m, y_m], dtype=float)
@@ -512,6 +530,7 @@ class PotentialFieldPlanner:
         Returns
         -------
         LocalCommand
+            The direction to follow and its rate, the sail angle, the waypoint, tack and mode.
         """
         values = (t_s, x_m, y_m, psi_rad, wind_x, wind_y, *(velocity_nwu or ()))
         try:

@@ -15,6 +15,10 @@ DEFAULT_GYBE_TIME_S = 40.0
 DEFAULT_NODES = 3000
 """Roadmap nodes sampled by default (the route points come on top)."""
 
+DEFAULT_MISSION_NODES = 1000
+"""Roadmap nodes of a mission's route by default (a mission's passage is short; the corridor
+stages refine it)."""
+
 MAX_NODES = 30000
 """Most roadmap nodes accepted. Every stage's links per node grow with the nodes (see
 ``sailopt.routing.passage``), so memory and time grow as their square: 30000 nodes on the

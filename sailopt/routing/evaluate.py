@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sailopt.errors import NoRouteError
+from sailopt.errors import ArgumentError, NoRouteError
 from sailopt.geo import distance_m, initial_bearing_rad, intermediate_points
 from sailopt.routing import kernels
 from sailopt.routing.route import Route
@@ -87,8 +87,8 @@ def evaluate_path(
         A segment cannot be sailed; attributes ``segment_index`` (into the returned waypoints,
         after splitting), ``status`` (a ``kernels.STATUS_*`` code), ``reason`` and
         ``closest_lat``/``closest_lon``/``closest_time`` (where the boat got stuck).
-    ValueError
-        Malformed input.
+    sailopt.errors.ArgumentError
+        Malformed input (a ``ValueError``).
     """
     lat_a, lon_a = _polyline(lat, lon)
     tack_s, gybe_s = check_manoeuvre_times(tack_time_s, gybe_time_s)
@@ -96,7 +96,7 @@ def evaluate_path(
     via = _check_via(via_index, lat_a.size)
     if max_piece_m is not None:
         if not (np.isfinite(max_piece_m) and max_piece_m > 0):
-            raise ValueError(f"max_piece_m must be a positive number of metres, got {max_piece_m!r}")
+            raise ArgumentError(f"max_piece_m must be a positive number of metres, got {max_piece_m!r}")
         lat_a, lon_a, vertex = _split(lat_a, lon_a, float(max_piece_m))
         via = tuple(int(vertex[i]) for i in via)
     indptr = np.concatenate([np.arange(lat_a.size, dtype=np.int64), [lat_a.size - 1]])
@@ -139,7 +139,7 @@ def epoch_seconds(moment: Any) -> float:
         moment = parse_utc(moment)
     value = to_epoch_seconds(moment)
     if value.ndim != 0 or not np.isfinite(value):
-        raise ValueError(f"departure must be one finite time, got {moment!r}")
+        raise ArgumentError(f"departure must be one finite time, got {moment!r}")
     return float(value)
 
 
@@ -149,7 +149,7 @@ def check_manoeuvre_times(tack_time_s: float, gybe_time_s: float) -> tuple[float
     for name, value in (("tack_time_s", tack_time_s), ("gybe_time_s", gybe_time_s)):
         value = float(value)
         if not (np.isfinite(value) and value >= 0):
-            raise ValueError(f"{name} must be a finite number of seconds >= 0, got {value!r}")
+            raise ArgumentError(f"{name} must be a finite number of seconds >= 0, got {value!r}")
         out.append(value)
     return out[0], out[1]
 
@@ -158,19 +158,19 @@ def _polyline(lat: ArrayLike, lon: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     lat_a = np.ascontiguousarray(lat, dtype=np.float64)
     lon_a = np.ascontiguousarray(lon, dtype=np.float64)
     if lat_a.ndim != 1 or lat_a.shape != lon_a.shape or lat_a.size < 2:
-        raise ValueError(f"lat and lon must be 1-D arrays of the same length >= 2, got {lat_a.shape} and {lon_a.shape}")
+        raise ArgumentError(f"lat and lon must be 1-D arrays of the same length >= 2, got {lat_a.shape} and {lon_a.shape}")
     if not (np.all(np.isfinite(lat_a)) and np.all(np.isfinite(lon_a))) or np.any(np.abs(lat_a) > 90):
-        raise ValueError("waypoints must be finite, with latitudes within -90..90 degrees")
+        raise ArgumentError("waypoints must be finite, with latitudes within -90..90 degrees")
     same = np.flatnonzero(distance_m(lat_a[:-1], lon_a[:-1], lat_a[1:], lon_a[1:]) == 0.0)
     if same.size:
-        raise ValueError(f"waypoints {same[0]} and {same[0] + 1} coincide")
+        raise ArgumentError(f"waypoints {same[0]} and {same[0] + 1} coincide")
     return lat_a, lon_a
 
 
 def _check_via(via_index: Sequence[int], n: int) -> tuple[int, ...]:
     via = tuple(int(i) for i in via_index)
     if any(not 0 < i < n - 1 for i in via) or list(via) != sorted(set(via)):
-        raise ValueError(f"via_index must be increasing indices of inner waypoints (1..{n - 2}), got {via}")
+        raise ArgumentError(f"via_index must be increasing indices of inner waypoints (1..{n - 2}), got {via}")
     return via
 
 

@@ -1,4 +1,4 @@
-"""Route files: GPX 1.1 routes with weather per waypoint, GeoJSON and CSV.
+"""Route files: GPX 1.1 routes with weather per waypoint, GeoJSON and CSV; GPX 1.1 sailed tracks.
 
 Every writer is atomic: it writes a temporary file next to the target and moves it into place
 with :func:`os.replace`, so a failure never leaves a partial file behind (an existing file is
@@ -53,15 +53,9 @@ def write_gpx(route: Route, path: str | os.PathLike) -> Path:
     pathlib.Path
         The written file.
     """
-    ET.register_namespace("", GPX_NS)
-    ET.register_namespace("sailopt", SAILOPT_NS)
-    ET.register_namespace("xsi", _XSI_NS)
     g = f"{{{GPX_NS}}}"
     s = f"{{{SAILOPT_NS}}}"
-    root = ET.Element(
-        f"{g}gpx",
-        {"version": "1.1", "creator": "sailopt", f"{{{_XSI_NS}}}schemaLocation": f"{GPX_NS} {GPX_NS}/gpx.xsd"},
-    )
+    root = _gpx_root()
     metadata = ET.SubElement(root, f"{g}metadata")
     ET.SubElement(metadata, f"{g}name").text = "sailopt route"
     ET.SubElement(metadata, f"{g}desc").text = (
@@ -88,6 +82,57 @@ def write_gpx(route: Route, path: str | os.PathLike) -> Path:
         if route.manoeuvres[i]:
             ET.SubElement(ext, f"{s}manoeuvre").text = str(route.manoeuvres[i])
         ET.SubElement(ext, f"{s}cumulative_m").text = _num(route.cumulative_m[i])
+    return _write_gpx(root, path)
+
+
+def write_gpx_track(lat: np.ndarray, lon: np.ndarray, time: np.ndarray, path: str | os.PathLike, *,
+                    name: str = "sailopt sailed track") -> Path:
+    """Write a sailed track as a GPX 1.1 ``<trk>``: one ``<trkseg>``, one ``<trkpt>`` per point.
+
+    Each ``<trkpt lat lon>`` (degrees to 7 decimals, about 1 cm; longitudes in [-180, 180)) has
+    its ``<time>``.
+
+    Parameters
+    ----------
+    lat, lon : np.ndarray
+        Positions, degrees.
+    time : np.ndarray of datetime64
+        UTC time of each point.
+    path : str or os.PathLike
+        Destination ``.gpx``.
+    name : str
+        Track name.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    g = f"{{{GPX_NS}}}"
+    root = _gpx_root()
+    trk = ET.SubElement(root, f"{g}trk")
+    ET.SubElement(trk, f"{g}name").text = name
+    seg = ET.SubElement(trk, f"{g}trkseg")
+    lon180 = wrap_180(np.asarray(lon, dtype=float))
+    for la, lo, t in zip(np.asarray(lat, dtype=float), lon180, np.asarray(time), strict=True):
+        pt = ET.SubElement(seg, f"{g}trkpt", {"lat": f"{la:.7f}", "lon": f"{lo:.7f}"})
+        ET.SubElement(pt, f"{g}time").text = format_utc(t)
+    return _write_gpx(root, path)
+
+
+def _gpx_root() -> ET.Element:
+    """The ``<gpx>`` element of every GPX file sailopt writes (version 1.1, creator, schema location)."""
+    ET.register_namespace("", GPX_NS)
+    ET.register_namespace("sailopt", SAILOPT_NS)
+    ET.register_namespace("xsi", _XSI_NS)
+    return ET.Element(
+        f"{{{GPX_NS}}}gpx",
+        {"version": "1.1", "creator": "sailopt", f"{{{_XSI_NS}}}schemaLocation": f"{GPX_NS} {GPX_NS}/gpx.xsd"},
+    )
+
+
+def _write_gpx(root: ET.Element, path: str | os.PathLike) -> Path:
+    """Write the GPX tree ``root`` to ``path`` (indented, UTF-8, atomically)."""
     tree = ET.ElementTree(root)
     ET.indent(tree)
     with atomic_path(path) as tmp:
@@ -141,6 +186,18 @@ _WRITERS = {".gpx": write_gpx, ".geojson": write_geojson, ".json": write_geojson
 
 def write_route(route: Route, path: str | os.PathLike) -> Path:
     """Write the route in the format named by the extension: ``.gpx``, ``.geojson``/``.json`` or ``.csv``.
+
+    Parameters
+    ----------
+    route : Route
+        The route to write.
+    path : str or os.PathLike
+        The file to write (overwritten); its extension (any case) selects the format.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
 
     Raises
     ------

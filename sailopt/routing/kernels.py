@@ -36,23 +36,70 @@ a 0 kn column when the table starts above 0 kn, and the boat speeds (knots, shap
 
 Compilation
 -----------
-All kernels are ``numba.njit(cache=True)``: the first call compiles (a few seconds), later
+All kernels are cached ``numba.njit`` functions: the first call compiles (a few seconds), later
 processes load the cache from ``__pycache__``. Every compiled function of the router lives in
 this one module because numba's cache only notices edits to the file a function is defined in.
+The one exception is the great-circle geometry (:func:`unit_vector`, :func:`chord_length`,
+:func:`point_and_course`): it is compiled here from the scalar forms of :mod:`sailopt.geo`,
+which holds it next to its numpy and CasADi forms. :data:`GEOMETRY_DIGEST` records those forms
+(and the constants the kernels read from other modules); while it does not match them, the
+kernels compile without their cache, so an edit there is never hidden by a stale cache.
 """
 
 from __future__ import annotations
 
+import ast
+import hashlib
+import inspect
+import logging
 import math
+import textwrap
 from typing import Any
 
 import numba
 import numpy as np
 
+from sailopt import geo
 from sailopt.geo import EARTH_RADIUS_M
 from sailopt.routing.land import M_PER_DEG_LAT
 from sailopt.units import KNOT_MS
 from sailopt.weather.windfield import to_epoch_seconds
+
+_LOG = logging.getLogger(__name__)
+
+GEOMETRY_DIGEST = "17f69c4ad1633b7d"
+""":func:`geometry_digest` of the code the kernels compile from other modules, as last cached. Set
+it anew with any edit to the scalar forms of :mod:`sailopt.geo` or to the constants it covers
+(editing this line also invalidates numba's cache of this file)."""
+
+
+def geometry_digest() -> str:
+    """SHA-256 (16 hex digits) of the code of :mod:`sailopt.geo`'s scalar forms (their source without
+    docstrings) and of the constants the kernels read from other modules (``EARTH_RADIUS_M``,
+    ``KNOT_MS``, ``geo``'s degree factors)."""
+    parts = [_code_text(f) for f in (geo.unit_vector, geo.chord_length_m, geo.point_and_course)]
+    parts.append(repr((EARTH_RADIUS_M, KNOT_MS, geo._DEG, geo._RAD2DEG)))
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
+
+
+def _code_text(func: Any) -> str:
+    """A function's source without its docstring (editing the docstring does not change the compiled code)."""
+    lines = inspect.getsource(func).splitlines()
+    body = ast.parse(textwrap.dedent("\n".join(lines))).body[0].body
+    first = body[0]
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+        del lines[first.lineno - 1 : first.end_lineno]
+    return "\n".join(lines)
+
+
+try:
+    _DIGEST: str | None = geometry_digest()
+except (OSError, TypeError):  # no source to read (a frozen install): compile, never trust a cache
+    _DIGEST = None
+_CACHE = _DIGEST == GEOMETRY_DIGEST
+if _DIGEST is not None and not _CACHE:
+    _LOG.warning("sailopt.geo's compiled great-circle forms differ from kernels.GEOMETRY_DIGEST (%s): the "
+                 "kernels are compiled without numba's cache; set GEOMETRY_DIGEST = %r", GEOMETRY_DIGEST, _DIGEST)
 
 BORDER_TOL_CELLS = 1e-6
 """Tolerance, in grid cells, for a query on the border of the wind grid (as in ``WindField``)."""
@@ -80,7 +127,6 @@ STATUS_TEXT = {
 }
 """Human-readable meaning of the segment statuses."""
 
-_DEG = math.pi / 180.0
 _RAD2DEG = 180.0 / math.pi  # multiplied, as numpy.degrees does
 
 
@@ -147,7 +193,7 @@ def speed_bound_ms(wind: Any, polar: Any) -> float:
 # --------------------------------------------------------------------------- scalar kernels
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def time_weight(t, w_time):
     """Time interpolation of the forecast at ``t`` (s since epoch).
 
@@ -172,7 +218,7 @@ def time_weight(t, w_time):
     return k, wt, (t >= w_time[0]) and (t <= w_time[nt - 1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def wind_at(k, wt, lat, lon, w_lat, w_lon, w_u, w_v, w_global):
     """Wind (u, v) in m/s at a point, bilinear in space between the time steps ``k`` and ``k + 1``.
 
@@ -222,7 +268,7 @@ def wind_at(k, wt, lat, lon, w_lat, w_lon, w_u, w_v, w_global):
     return u, v, True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def polar_kn(tws_kn, abs_twa_deg, p_twa, p_tws, p_bsp):
     """Boat speed (kn) at ``tws_kn`` and ``|TWA|`` in [0, 180] degrees, with ``Polar.speed_kn``'s rules."""
     if math.isnan(abs_twa_deg) or not (tws_kn >= 0.0):
@@ -242,7 +288,7 @@ def polar_kn(tws_kn, abs_twa_deg, p_twa, p_tws, p_bsp):
     return lower + t * (upper - lower)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def sail(k, wt, lat, lon, course, w_lat, w_lon, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
     """Boat speed on a course at one point: the wind there and the polar at its TWS and TWA.
 
@@ -281,7 +327,7 @@ def sail(k, wt, lat, lon, course, w_lat, w_lon, w_u, w_v, w_global, p_twa, p_tws
     return 0.0, tws, twd, twa, STATUS_CALM
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def label_of(twa):
     """Label of a segment with signed TWA ``twa`` (rad): ``side + 2 * downwind`` (see module notes)."""
     side = 0 if twa >= 0.0 else 1
@@ -289,7 +335,7 @@ def label_of(twa):
     return side + 2 * down
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def manoeuvre_kind(prev_label, label, tack_s, gybe_s):
     """Manoeuvre between a segment labelled ``prev_label`` and the next one labelled ``label``.
 
@@ -309,7 +355,7 @@ def manoeuvre_kind(prev_label, label, tack_s, gybe_s):
     return 1 if tack_s <= gybe_s else 2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def manoeuvre_time(prev_label, label, tack_s, gybe_s):
     """Time (s) lost by the manoeuvre between two labelled segments (see :func:`manoeuvre_kind`)."""
     kind = manoeuvre_kind(prev_label, label, tack_s, gybe_s)
@@ -320,16 +366,17 @@ def manoeuvre_time(prev_label, label, tack_s, gybe_s):
     return 0.0
 
 
-@numba.njit(cache=True)
-def unit_vector(lat, lon):
-    """Unit vector (x, y, z) of a point given in degrees (earth-centred, z to the north pole)."""
-    phi = lat * _DEG
-    lmb = lon * _DEG
-    c = math.cos(phi)
-    return c * math.cos(lmb), c * math.sin(lmb), math.sin(phi)
+unit_vector = numba.njit(cache=_CACHE)(geo.unit_vector)
+"""Compiled :func:`sailopt.geo.unit_vector`: unit vector (x, y, z) of a point in degrees."""
+
+chord_length = numba.njit(cache=_CACHE)(geo.chord_length_m)
+"""Compiled :func:`sailopt.geo.chord_length_m`: great-circle length (m) between two unit vectors."""
+
+point_and_course = numba.njit(cache=_CACHE)(geo.point_and_course)
+"""Compiled :func:`sailopt.geo.point_and_course`: ``(lat, lon, course)`` at a fraction of a great circle."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def node_vectors(lat, lon):
     """:func:`unit_vector` of many points: an array of shape (n, 3)."""
     out = np.empty((lat.shape[0], 3))
@@ -338,7 +385,7 @@ def node_vectors(lat, lon):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def sail_point(t, f, delta, x1, y1, z1, x2, y2, z2, w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
     """Sail at fraction ``f`` of a great circle at time ``t``: :func:`sail` at that point and its course.
 
@@ -350,37 +397,11 @@ def sail_point(t, f, delta, x1, y1, z1, x2, y2, z2, w_lat, w_lon, w_time, w_u, w
     k, wt, ok = time_weight(t, w_time)
     if not ok:
         return 0.0, np.nan, np.nan, np.nan, STATUS_OUT_OF_TIME
-    sd = math.sin(delta)
-    if sd > 1e-12:
-        a = math.sin((1.0 - f) * delta) / sd
-        b = math.sin(f * delta) / sd
-        ta = -math.cos((1.0 - f) * delta)
-        tb = math.cos(f * delta)
-    else:
-        a = 1.0 - f
-        b = f
-        ta = -1.0
-        tb = 1.0
-    x = a * x1 + b * x2
-    y = a * y1 + b * y2
-    z = a * z1 + b * z2
-    tx = ta * x1 + tb * x2
-    ty = ta * y1 + tb * y2
-    tz = ta * z1 + tb * z2
-    rho = math.sqrt(x * x + y * y)
-    lat = math.atan2(z, rho) * _RAD2DEG
-    lon = math.atan2(y, x) * _RAD2DEG
-    if rho > 1e-12:
-        east = (x * ty - y * tx) / rho
-        north = tz * rho - z * (x * tx + y * ty) / rho
-    else:  # at a pole every course is south (north pole) or north: take the meridian of the tangent
-        east = ty
-        north = -tx if z > 0 else tx
-    course = math.atan2(east, north) % (2.0 * math.pi)
+    lat, lon, course = point_and_course(f, delta, x1, y1, z1, x2, y2, z2)
     return sail(k, wt, lat, lon, course, w_lat, w_lon, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack_s, gybe_s,
              w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, cutoff=np.inf):
     """Sail one great-circle leg from time ``t``: the route physics shared by search, evaluator and exports.
@@ -469,7 +490,7 @@ def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack
     return t, STATUS_OK, first, prev, kind, inner, sail_s, tws, twd, twa
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def edge_lengths(xyz, indptr, dst):
     """Great-circle length (m) of every CSR edge from the node unit vectors ``xyz`` (shape (n, 3))."""
     m = dst.shape[0]
@@ -481,17 +502,7 @@ def edge_lengths(xyz, indptr, dst):
     return length
 
 
-@numba.njit(cache=True)
-def chord_length(x1, y1, z1, x2, y2, z2):
-    """Great-circle length (m) between two unit vectors (the haversine of ``sailopt.geo.distance_m``)."""
-    dx = x2 - x1
-    dy = y2 - y1
-    dz = z2 - z1
-    half = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz)
-    return 2.0 * EARTH_RADIUS_M * math.asin(min(half, 1.0))
-
-
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def segment_time(t, lat1, lon1, lat2, lon2, piece_m, piece_s,
                  w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
     """Seconds to sail one leg started at ``t`` (s since 1970) with :func:`sail_leg`, no manoeuvre; inf if unsailable."""
@@ -510,7 +521,7 @@ def segment_time(t, lat1, lon1, lat2, lon2, piece_m, piece_s,
 # --------------------------------------------------------------------------- array kernels
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def sample_many(t, lat, lon, w_lat, w_lon, w_time, w_u, w_v, w_global):
     """Wind at many points (for tests and plots): arrays ``u``, ``v`` (m/s, NaN outside) and ``inside``."""
     n = t.shape[0]
@@ -530,7 +541,7 @@ def sample_many(t, lat, lon, w_lat, w_lon, w_time, w_u, w_v, w_global):
     return u, v, inside
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def polar_many(tws_ms, twa_rad, p_twa, p_tws, p_bsp):
     """Boat speed (m/s) at many (TWS m/s, TWA rad of any sign and range) pairs, as ``Polar.speed``."""
     n = tws_ms.shape[0]
@@ -543,7 +554,7 @@ def polar_many(tws_ms, twa_rad, p_twa, p_tws, p_bsp):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def sail_path(t0, xyz, length, piece_m, piece_s, tack_s, gybe_s,
               w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
     """Sail a polyline leg by leg with :func:`sail_leg` (the search's physics).
@@ -608,7 +619,7 @@ def sail_path(t0, xyz, length, piece_m, piece_s, tack_s, gybe_s,
 # --------------------------------------------------------------------------- the search (one leg of the label-setting Dijkstra)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def heap_update(hkey, hstate, pos, size, state, key):
     """Insert ``state`` with ``key`` into the indexed binary heap, or lower its key; returns the new size."""
     i = pos[state]
@@ -629,7 +640,7 @@ def heap_update(hkey, hstate, pos, size, state, key):
     return size
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def heap_pop(hkey, hstate, pos, size):
     """Remove the smallest key; returns ``(state, key, new size)`` (the state's position becomes -2)."""
     top = hstate[0]
@@ -658,7 +669,7 @@ def heap_pop(hkey, hstate, pos, size):
     return top, top_key, size
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piece_s,
                 w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
                 dist, pred, hkey, hstate, pos, size, counts, h):
@@ -686,7 +697,7 @@ def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piec
     return size
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=_CACHE)
 def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
                  w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
                  src_node, src_label, src_time, target, settle_all, speed_bound):

@@ -32,7 +32,7 @@ import shapely
 from numpy.typing import ArrayLike
 from scipy.ndimage import distance_transform_edt
 
-from sailopt.errors import SailoptError
+from sailopt.errors import ArgumentError, SailoptError
 
 _LOG = logging.getLogger(__name__)
 
@@ -129,7 +129,7 @@ def globe_is_land(lat: ArrayLike, lon: ArrayLike) -> np.ndarray:
     """
     lat_a, lon_a = np.broadcast_arrays(np.asarray(lat, dtype=float), np.asarray(lon, dtype=float))
     if np.any(np.abs(lat_a) > 90.0):
-        raise ValueError("latitudes must lie within [-90, 90]")
+        raise ArgumentError("latitudes must lie within [-90, 90]")
     row, col = _globe_index(lat_a, lon_a)
     packed = _globe_packed()
     bits = packed[row, col >> 3] >> (7 - (col & 7)).astype(np.uint8)

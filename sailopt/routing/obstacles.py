@@ -213,8 +213,11 @@ class Obstacles:
     Parameters
     ----------
     circles : tuple of CircleObstacle
+        Point obstacles, each forbidding the disc of its radius.
     lines : tuple of LineObstacle
+        Polylines that may not be crossed.
     polygons : tuple of PolygonObstacle
+        Exclusion zones that may be neither entered nor crossed.
     """
 
     circles: tuple[CircleObstacle, ...] = ()
@@ -251,6 +254,7 @@ class Obstacles:
         Returns
         -------
         numpy.ndarray of bool
+            True where the point is inside an obstacle; the broadcast shape of ``lat`` and ``lon``.
         """
         lat_a, lon_a = np.broadcast_arrays(np.asarray(lat, dtype=float), np.asarray(lon, dtype=float))
         shape = lat_a.shape
@@ -278,6 +282,7 @@ class Obstacles:
         Returns
         -------
         numpy.ndarray of bool, shape (m,)
+            True where the segment is blocked.
         """
         la1, lo1, la2, lo2 = (np.asarray(a, dtype=float).reshape(-1) for a in np.broadcast_arrays(lat1, lon1, lat2, lon2))
         blocked = np.zeros(la1.shape, dtype=bool)
@@ -305,6 +310,18 @@ class Obstacles:
         """Points along every circle, line and polygon ring, at most ``step_m`` apart, degrees.
 
         Used to bias roadmap sampling towards obstacles.
+
+        Parameters
+        ----------
+        step_m : float
+            Largest spacing of the points along each outline, m (> 0); a circle gets at least 8.
+
+        Returns
+        -------
+        lat : numpy.ndarray, shape (k,)
+            Latitudes of the points, degrees; empty when there is no obstacle.
+        lon : numpy.ndarray, shape (k,)
+            Their longitudes, degrees.
         """
         lats, lons = [np.empty(0)], [np.empty(0)]
         for obstacle, proj, edges in self._projected():
@@ -363,6 +380,7 @@ def load_obstacles_geojson(path: str | Path) -> Obstacles:
     Returns
     -------
     Obstacles
+        The file's circles, lines and polygons, each kind in file order.
 
     Raises
     ------

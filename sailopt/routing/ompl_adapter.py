@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from sailopt.errors import NoRouteError, SailoptError
+from sailopt.errors import ArgumentError, NoRouteError, SailoptError
 
 _LOG = logging.getLogger(__name__)
 
@@ -175,7 +175,7 @@ def _space_information(bounds: tuple[float, float, float, float], is_valid: Call
     ob, _ = _import_ompl()
     x_min, x_max, y_min, y_max = (float(b) for b in bounds)
     if not (x_min < x_max and y_min < y_max):
-        raise ValueError(f"empty planning bounds {bounds}")
+        raise ArgumentError(f"empty planning bounds {bounds}")
     space = ob.RealVectorStateSpace(2)
     rv_bounds = ob.RealVectorBounds(2)
     rv_bounds.setLow(0, x_min)
@@ -232,9 +232,9 @@ def grow_roadmap(
     OmplRoadmap
     """
     if planner not in PLANNERS_ROADMAP:
-        raise ValueError(f"planner must be one of {PLANNERS_ROADMAP}, got {planner!r}")
+        raise ArgumentError(f"planner must be one of {PLANNERS_ROADMAP}, got {planner!r}")
     if nodes < 1:
-        raise ValueError(f"nodes must be >= 1, got {nodes}")
+        raise ArgumentError(f"nodes must be >= 1, got {nodes}")
     ob, og = _import_ompl()
     _, sampler_cls, objective_cls = _classes()
     _, si = _space_information(bounds, is_valid, check_step_m)
@@ -352,7 +352,7 @@ def solve_optimal(
         No exact solution of finite cost within ``seconds``.
     """
     if planner not in PLANNERS_OPTIMAL or planner == "PRMstar":
-        raise ValueError(f"planner must be one of RRTstar, BITstar, FMT; got {planner!r}")
+        raise ArgumentError(f"planner must be one of RRTstar, BITstar, FMT; got {planner!r}")
     ob, og = _import_ompl()
     _, _, objective_cls = _classes()
     space, si = _space_information(bounds, is_valid, check_step_m)

@@ -173,6 +173,16 @@ MIN_LEG_M = 1.0
 def check_points(points: Sequence[tuple[float, float]]) -> np.ndarray:
     """The route points as an ``(n, 2)`` array of (lat, lon) degrees, checked.
 
+    Parameters
+    ----------
+    points : sequence of (float, float)
+        Start, via points and goal, (lat, lon) degrees.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 2)
+        The points as floats, (lat, lon) degrees, unchanged.
+
     Raises
     ------
     InvalidPointError

@@ -5,26 +5,29 @@ from __future__ import annotations
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from sailopt.errors import OutOfDomainError
-from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_NODES, DEFAULT_TACK_TIME_S
 from sailopt.routing.evaluate import epoch_seconds
-from sailopt.routing.obstacles import Obstacles
+from sailopt.routing.options import RoutingOptions, routing_options
 from sailopt.routing.passage import StageStats, route_passage
 from sailopt.routing.refine import RefineResult, refine_route
 from sailopt.routing.roadmap import Roadmap
 from sailopt.routing.route import Route
 from sailopt.timeutil import format_utc
 
+if TYPE_CHECKING:
+    from sailopt.boat import Polar
+    from sailopt.weather import WindField
+
 
 @dataclass(frozen=True)
 class RoutePlan:
     """A computed route with the roadmap it was found on.
 
-    Attributes
+    Parameters
     ----------
     route : Route
         The least-time route: the refined one when refinement succeeded and was faster, else
@@ -50,8 +53,20 @@ class RoutePlan:
     timings_s: dict[str, float]
 
 
-def departure_seconds(wind: Any, depart: Any) -> float:
+def departure_seconds(wind: WindField, depart: Any) -> float:
     """``depart`` in seconds since 1970, checked to fall within the forecast (before its last time).
+
+    Parameters
+    ----------
+    wind : sailopt.weather.WindField
+        The forecast.
+    depart : numpy.datetime64, str or float
+        Departure time, UTC (ISO 8601 text or seconds since 1970).
+
+    Returns
+    -------
+    float
+        The departure, s since 1970.
 
     Raises
     ------
@@ -69,19 +84,14 @@ def departure_seconds(wind: Any, depart: Any) -> float:
 
 
 def plan_route(
-    wind: Any,
-    polar: Any,
+    wind: WindField,
+    polar: Polar,
     points: Sequence[tuple[float, float]],
     depart: Any,
+    options: RoutingOptions | None = None,
     *,
-    nodes: int = DEFAULT_NODES,
-    seed: int = 0,
-    obstacles: Obstacles | None = None,
-    land_margin_m: float = 0.0,
-    tack_time_s: float = DEFAULT_TACK_TIME_S,
-    gybe_time_s: float = DEFAULT_GYBE_TIME_S,
-    refine: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
+    **settings: Any,
 ) -> RoutePlan:
     """Least-time route from ``points[0]`` through the via points to ``points[-1]``.
 
@@ -95,34 +105,27 @@ def plan_route(
         Start, via points, goal, degrees.
     depart : numpy.datetime64, str or float
         Departure time, UTC (ISO 8601 text or seconds since 1970).
-    nodes : int
-        Nodes of the coarse roadmap round the legs; the corridor stages' node counts follow from
-        it and the passage (:mod:`sailopt.routing.passage`). More nodes: finer stages, more work.
-    seed : int
-        Sampler seed; equal inputs and seeds give equal routes.
-    obstacles : Obstacles, optional
-        Circles (with their horizon radius), lines and exclusion zones.
-    land_margin_m : float
-        Safety margin kept from land, m.
-    tack_time_s, gybe_time_s : float
-        Time lost per tack and per gybe, s.
-    refine : bool
-        Polish the graph route with the continuous optimisation of
-        :func:`~sailopt.routing.refine.refine_route` (kept only when valid and faster).
+    options : RoutingOptions, optional
+        Nodes, seed, tack and gybe times, obstacles, land margin, refinement
+        (default :class:`~sailopt.routing.options.RoutingOptions`).
     progress : callable, optional
         ``progress(stage, done, total)``: the roadmap build's stages, then ``"search"`` and
         ``"refine"``.
+    **settings
+        Fields of :class:`~sailopt.routing.options.RoutingOptions` (``nodes=1500``, ...)
+        overriding those of ``options``.
 
     Returns
     -------
     RoutePlan
+        The route, its roadmap and stages, the refinement's outcome and the timings.
 
     Raises
     ------
     OutOfDomainError
         The departure is outside the forecast's time span.
     sailopt.errors.ArgumentError
-        ``nodes`` not from 1 to :data:`~sailopt.routing.defaults.MAX_NODES`, or a negative ``seed``.
+        A setting out of its range or unknown (:class:`~sailopt.routing.options.RoutingOptions`).
     sailopt.routing.roadmap.InvalidPointError
         A route point is not a position, is on land, inside an obstacle or outside the forecast
         area, or is the same as the point before it.
@@ -130,18 +133,19 @@ def plan_route(
         No route exists (goal cut off even with the largest detour of
         :data:`~sailopt.routing.passage.DETOURS`, too little wind, forecast too short).
     """
+    options = routing_options(options, settings)
     start_s = departure_seconds(wind, depart)
     t0 = _time.perf_counter()
-    passage = route_passage(wind, polar, points, start_s, nodes=nodes, seed=seed, obstacles=obstacles,
-                            land_margin_m=land_margin_m, tack_time_s=tack_time_s, gybe_time_s=gybe_time_s,
-                            progress=progress)
+    passage = route_passage(wind, polar, points, start_s, nodes=options.nodes, seed=options.seed,
+                            obstacles=options.obstacles, land_margin_m=options.land_margin_m,
+                            tack_time_s=options.tack_time_s, gybe_time_s=options.gybe_time_s, progress=progress)
     graph_route = passage.route
     t2 = _time.perf_counter()
     refinement = None
-    if refine:
+    if options.refine:
         if progress is not None:
             progress("refine", 0, 1)
-        refinement = refine_graph_route(graph_route, wind, polar, obstacles, land_margin_m, tack_time_s, gybe_time_s)
+        refinement = refine_graph_route(graph_route, wind, polar, options)
     t3 = _time.perf_counter()
     roadmap_s = sum(st.roadmap_s for st in passage.stages)
     return RoutePlan(
@@ -154,22 +158,14 @@ def plan_route(
     )
 
 
-def refine_graph_route(
-    graph_route: Route,
-    wind: Any,
-    polar: Any,
-    obstacles: Obstacles | None,
-    land_margin_m: float,
-    tack_time_s: float,
-    gybe_time_s: float,
-) -> RefineResult:
-    """The continuous refinement exactly as :func:`plan_route` applies it (shared by the sweeps)."""
+def refine_graph_route(graph_route: Route, wind: WindField, polar: Polar, options: RoutingOptions) -> RefineResult:
+    """The continuous refinement of ``graph_route`` exactly as :func:`plan_route` applies it (the sweeps share it)."""
     return refine_route(
         graph_route,
         wind,
         polar,
-        obstacles=obstacles,
-        land_margin_m=land_margin_m,
-        tack_time_s=tack_time_s,
-        gybe_time_s=gybe_time_s,
+        obstacles=options.obstacles,
+        land_margin_m=options.land_margin_m,
+        tack_time_s=options.tack_time_s,
+        gybe_time_s=options.gybe_time_s,
     )

@@ -94,8 +94,8 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 from scipy.ndimage import distance_transform_edt, gaussian_filter
 
-from sailopt.errors import NoRouteError
-from sailopt.geo import EARTH_RADIUS_M, distance_m, intermediate_points
+from sailopt.errors import ArgumentError, ArgumentTypeError, NoRouteError
+from sailopt.geo import distance_m, distance_m_casadi, intermediate_points, leg_point_casadi
 from sailopt.routing.evaluate import check_manoeuvre_times, evaluate_path
 from sailopt.routing.kernels import piece_limits
 from sailopt.routing.land import GLOBE_STEP_DEG, M_PER_DEG_LAT, LandMask
@@ -173,7 +173,7 @@ gained nothing over the first solve (352 iterations, 14 s)."""
 class RefineResult:
     """Outcome of :func:`refine_route`.
 
-    Attributes
+    Parameters
     ----------
     route : Route
         The better valid route: ``refined_route`` when ``improved``, else ``graph_route``.
@@ -219,19 +219,19 @@ class RefineResult:
     def __post_init__(self) -> None:
         for name in ("route", "graph_route"):
             if not isinstance(getattr(self, name), Route):
-                raise TypeError(f"RefineResult.{name} must be a Route")
+                raise ArgumentTypeError(f"RefineResult.{name} must be a Route")
         if self.refined_route is not None and not isinstance(self.refined_route, Route):
-            raise TypeError("RefineResult.refined_route must be a Route or None")
+            raise ArgumentTypeError("RefineResult.refined_route must be a Route or None")
         if self.improved and (self.refined_route is None or self.route is not self.refined_route):
-            raise ValueError("an improved RefineResult must return its refined route")
+            raise ArgumentError("an improved RefineResult must return its refined route")
         if not self.improved and self.route is not self.graph_route:
-            raise ValueError("a RefineResult that did not improve must return the graph route")
+            raise ArgumentError("a RefineResult that did not improve must return the graph route")
         if (self.refined_route is None) != (self.refined_duration_s is None):
-            raise ValueError("refined_duration_s must be given exactly when refined_route is")
+            raise ArgumentError("refined_duration_s must be given exactly when refined_route is")
         if not (math.isfinite(self.graph_duration_s) and self.graph_duration_s >= 0):
-            raise ValueError(f"graph_duration_s must be finite and >= 0, got {self.graph_duration_s!r}")
+            raise ArgumentError(f"graph_duration_s must be finite and >= 0, got {self.graph_duration_s!r}")
         if not isinstance(self.reason, str) or not self.reason:
-            raise ValueError("reason must be a non-empty str")
+            raise ArgumentError("reason must be a non-empty str")
         object.__setattr__(self, "graph_duration_s", float(self.graph_duration_s))
         if self.refined_duration_s is not None:
             object.__setattr__(self, "refined_duration_s", float(self.refined_duration_s))
@@ -542,29 +542,31 @@ def refine_route(
     Returns
     -------
     RefineResult
+        The better of the graph and refined routes, both routes, their durations, the reason
+        and the solver statistics.
 
     Raises
     ------
-    ValueError
-        Malformed settings (negative margins or times, non-positive lengths).
+    sailopt.errors.ArgumentError
+        Malformed settings (negative margins or times, non-positive lengths); a ``ValueError``.
     """
     tack_s, gybe_s = check_manoeuvre_times(tack_time_s, gybe_time_s)
     if not (math.isfinite(land_margin_m) and land_margin_m >= 0):
-        raise ValueError(f"land_margin_m must be a finite number >= 0, got {land_margin_m!r}")
+        raise ArgumentError(f"land_margin_m must be a finite number >= 0, got {land_margin_m!r}")
     if int(max_iter) != max_iter or max_iter < 0:
-        raise ValueError(f"max_iter must be an integer >= 0, got {max_iter!r}")
+        raise ArgumentError(f"max_iter must be an integer >= 0, got {max_iter!r}")
     if not (math.isfinite(sample_step_m) and sample_step_m > 0):
-        raise ValueError(f"sample_step_m must be positive, got {sample_step_m!r}")
+        raise ArgumentError(f"sample_step_m must be positive, got {sample_step_m!r}")
     if not max_wall_time_s > 0:
-        raise ValueError(f"max_wall_time_s must be positive, got {max_wall_time_s!r}")
+        raise ArgumentError(f"max_wall_time_s must be positive, got {max_wall_time_s!r}")
     piece = wind.resolution_deg * M_PER_DEG_LAT if max_piece_m is None else float(max_piece_m)
     if not (math.isfinite(piece) and piece > 0):
-        raise ValueError(f"max_piece_m must be positive, got {max_piece_m!r}")
+        raise ArgumentError(f"max_piece_m must be positive, got {max_piece_m!r}")
     radius = 2.0 * piece if trust_radius_m is None else float(trust_radius_m)
     if not (math.isfinite(radius) and radius > 0):
-        raise ValueError(f"trust_radius_m must be positive, got {trust_radius_m!r}")
+        raise ArgumentError(f"trust_radius_m must be positive, got {trust_radius_m!r}")
     if isinstance(land, str) and land != "globe":
-        raise ValueError(f"land must be a LandMask, 'globe' or None, got {land!r}")
+        raise ArgumentError(f"land must be a LandMask, 'globe' or None, got {land!r}")
 
     began = _time.perf_counter()
     graph_s = route.duration_s
@@ -626,6 +628,13 @@ def refine_route(
 
 @dataclass(frozen=True)
 class _Settings:
+    """The refinement's settings (:func:`refine_route`'s, checked): manoeuvre times ``tack_s``, ``gybe_s``
+    (s), land margin ``margin_m``, IPOPT's ``max_iter`` and ``max_wall_time_s``, the longest leg
+    ``piece_m`` and trust radius ``radius_m`` (m), the land sample spacing ``sample_step_m`` (m), the
+    program's and the physics' piece durations ``piece_s``, ``dense_piece_s`` (s), the graph route's
+    fine-step time ``graph_check_s`` (s), the land buffer's ``buffer_scale`` and the legs cut like the
+    physics, ``dense_legs``."""
+
     tack_s: float
     gybe_s: float
     margin_m: float
@@ -925,24 +934,75 @@ def _refine(
     """Build and solve the program, then evaluate and check its result; returns (route or None, reason).
 
     ``start`` is the sailed polyline whose waypoints, tack sides, manoeuvres and times the program
-    starts from (default: ``route``); the result is always compared with ``route``.
+    starts from (default: ``route``); the result is always compared with ``route``. The steps:
+    :func:`_program_area` (where the waypoints may go; the wind and land there), :func:`_program`
+    (variables, dynamics, no-go zone, leg lengths), :func:`_clearance` (land and obstacles),
+    :func:`_solve_program` (initial guess, bounds, IPOPT), :func:`_solution_waypoints`, and
+    :func:`_check` (sailed with the exact physics, accepted or refused).
     """
-    import casadi as ca
-
     start = route if start is None else start
+    obstacles = obstacles if obstacles is not None and len(obstacles) else None
+    t_depart = float(to_epoch_seconds(route.time[0]))
+    area = _program_area(route, start, wind, land, t_depart, cfg)
+    program = _program(start, area, polar, cfg)
+    clearance = _clearance(program, area, obstacles, cfg)
+    x_opt = _solve_program(program, clearance, area, start, cfg, stats)
+    lat_r, lon_r = _solution_waypoints(program, area, x_opt, start)
+    return _check(route, wind, polar, lat_r, lon_r, t_depart, area.land, obstacles, cfg, stats, start.via_index)
+
+
+@dataclass(frozen=True, eq=False)
+class _Area:
+    """Where the program's waypoints may go, and the forecast and land there.
+
+    ``fixed`` marks the waypoints that stay (start, goal, via points); ``lat0``, ``lon0`` are the
+    starting waypoints (degrees, longitudes continuous along the route); waypoint ``k`` stays in
+    ``lat_lo[k]..lat_hi[k]``, ``lon_lo[k]..lon_hi[k]`` (degrees, a box that holds its start);
+    ``wind_fn`` is the wind spline (:func:`wind_interpolant`) and ``t_end_h`` the end of the
+    forecast it covers (h after departure); ``land`` the land the result is checked on (None: open
+    water).
+    """
+
+    fixed: np.ndarray
+    lat0: np.ndarray
+    lon0: np.ndarray
+    lat_lo: np.ndarray
+    lat_hi: np.ndarray
+    lon_lo: np.ndarray
+    lon_hi: np.ndarray
+    wind_fn: Any
+    t_end_h: float
+    land: LandMask | None
+
+    @property
+    def free(self) -> np.ndarray:
+        """Indices of the movable waypoints."""
+        return np.flatnonzero(~self.fixed)
+
+
+def _fixed_waypoints(start: Route) -> np.ndarray:
+    """Which waypoints of ``start`` stay put (start, goal, via points); refuses a route with none free."""
     n = start.n_waypoints
     fixed = np.zeros(n, dtype=bool)
     fixed[[0, n - 1, *start.via_index]] = True
     if fixed.all():
         raise _Rejected("nothing to refine: the route has no free waypoint")
-    obstacles = obstacles if obstacles is not None and len(obstacles) else None
-    lat0 = np.asarray(start.lat, dtype=float)
-    lon_ref = np.asarray(start.lon, dtype=float)
-    lon0 = _unwrapped(lon_ref)
-    t_depart = float(to_epoch_seconds(route.time[0]))
-    w_time = to_epoch_seconds(wind.time)
+    return fixed
 
-    # boxes: each free waypoint within the trust radius, everything inside the forecast grid
+
+def _program_area(route: Route, start: Route, wind: Any, land: LandMask | Literal["globe"] | None,
+                  t_depart: float, cfg: _Settings) -> _Area:
+    """The boxes of the waypoints and the wind spline and land over them.
+
+    Each free waypoint of ``start`` may move ``cfg.radius_m`` (m) either way in latitude and
+    longitude; the boxes are cut to the wind spline's grid (which covers them, over the time
+    the passage can take: 1.5 times the slower of ``route`` and ``start``, plus 6 h, from
+    ``t_depart``, s since 1970) and to the land raster.
+    """
+    fixed = _fixed_waypoints(start)
+    lat0 = np.asarray(start.lat, dtype=float)
+    lon0 = _unwrapped(np.asarray(start.lon, dtype=float))
+    w_time = to_epoch_seconds(wind.time)
     half_lat, half_lon = _box_around(lat0, lon0, cfg.radius_m)
     half_lat[fixed], half_lon[fixed] = 0.0, 0.0
     box = (float(np.min(lat0 - half_lat)), float(np.max(lat0 + half_lat)),
@@ -956,43 +1016,111 @@ def _refine(
     lat_hi = np.minimum(lat0 + half_lat, w_lat1 - inset_lat)
     lon_lo = np.maximum(lon0 - half_lon, w_lon0 + inset_lon)
     lon_hi = np.minimum(lon0 + half_lon, w_lon1 - inset_lon)
-
     exact_land = _land_mask(land, box, cfg.margin_m)
     if exact_land is not None:
-        r_lat0, r_lat1, r_lon0, r_lon1 = exact_land.bounds
-        shift = 360.0 * np.floor((lon0 - r_lon0) / 360.0)
-        lat_lo = np.maximum(lat_lo, r_lat0 + 1e-6)
-        lat_hi = np.minimum(lat_hi, r_lat1 - 1e-6)
-        lon_lo = np.maximum(lon_lo, r_lon0 + shift + 1e-6)
-        lon_hi = np.minimum(lon_hi, r_lon1 + shift - 1e-6)
+        lat_lo, lat_hi, lon_lo, lon_hi = _inside_raster(exact_land, lon0, lat_lo, lat_hi, lon_lo, lon_hi)
     lat_lo, lat_hi = np.minimum(lat_lo, lat0), np.maximum(lat_hi, lat0)
     lon_lo, lon_hi = np.minimum(lon_lo, lon0), np.maximum(lon_hi, lon0)
+    t_end_h = min(t_max_h, (float(w_time[-1]) - t_depart) / 3600.0)
+    return _Area(fixed, lat0, lon0, lat_lo, lat_hi, lon_lo, lon_hi, wind_fn, t_end_h, exact_land)
+
+
+def _inside_raster(land: LandMask, lon0: np.ndarray, lat_lo: np.ndarray, lat_hi: np.ndarray, lon_lo: np.ndarray,
+                   lon_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The boxes ``lat_lo..lat_hi``, ``lon_lo..lon_hi`` (degrees) cut to the land raster's bounds (in the
+    longitude convention of the waypoints ``lon0``)."""
+    r_lat0, r_lat1, r_lon0, r_lon1 = land.bounds
+    shift = 360.0 * np.floor((lon0 - r_lon0) / 360.0)
+    return (np.maximum(lat_lo, r_lat0 + 1e-6), np.minimum(lat_hi, r_lat1 - 1e-6),
+            np.maximum(lon_lo, r_lon0 + shift + 1e-6), np.minimum(lon_hi, r_lon1 + shift - 1e-6))
+
+
+@dataclass(eq=False)
+class _Program:
+    """The nonlinear program of the module notes, without its land and obstacle constraints.
+
+    ``x`` (CasADi MX) holds, each scaled to [0, 1] in its box, the free waypoints' latitudes
+    (``s_lat`` degrees per unit), then their longitudes (``s_lon``), then the pieces' inner times
+    and the waypoints' times, both over ``duration_h`` (the starting route's duration, h; the last
+    one is the cost). ``lat``, ``lon`` are every waypoint as a row of expressions (degrees);
+    ``margins`` the pieces' scaled margins to the beat and to the run angle (2 x pieces); ``g``,
+    ``lbg``, ``ubg`` the constraint blocks (piece dynamics, beat margins, run margins, leg
+    lengths) and their bounds; ``pieces`` the cut of the legs.
+    """
+
+    x: Any
+    lat: Any
+    lon: Any
+    s_lat: np.ndarray
+    s_lon: np.ndarray
+    duration_h: float
+    pieces: _Pieces
+    margins: Any
+    g: list[Any]
+    lbg: list[np.ndarray]
+    ubg: list[np.ndarray]
+
+    @property
+    def n_times(self) -> int:
+        """Time variables: the pieces' inner times and the waypoints' (all but the start's)."""
+        return int(np.sum(self.pieces.count - 1)) + self.pieces.count.size
+
+
+def _program(start: Route, area: _Area, polar: Any, cfg: _Settings) -> _Program:
+    """The program's variables, and its piece dynamics, no-go zone and leg length constraints.
+
+    The pieces of the legs follow ``start``'s time under way (:func:`_pieces`), their manoeuvre
+    times its manoeuvres (``cfg.tack_s``, ``cfg.gybe_s``, s) and their tack sides its tacks.
+    """
+    import casadi as ca
 
     speed_fn, beat_fn, run_fn = polar_interpolant(polar)
-
-    # ------------------------------------------------------------ the pieces of the legs
     pieces = _pieces(start, cfg)
-    piece_fn, length_fn = _piece_functions(wind_fn, speed_fn, beat_fn, run_fn, cfg.piece_m)
-
-    # ------------------------------------------------------------ decision variables
-    free = np.flatnonzero(~fixed)
-    s_lat = np.maximum(lat_hi[free] - lat_lo[free], 1e-9)
-    s_lon = np.maximum(lon_hi[free] - lon_lo[free], 1e-9)
+    piece_fn, length_fn = _piece_functions(area.wind_fn, speed_fn, beat_fn, run_fn, cfg.piece_m)
+    n, free = start.n_waypoints, area.free
+    s_lat = np.maximum(area.lat_hi[free] - area.lat_lo[free], 1e-9)
+    s_lon = np.maximum(area.lon_hi[free] - area.lon_lo[free], 1e-9)
     duration_h = start.duration_s / 3600.0
     n_inner = int(np.sum(pieces.count - 1))
     xv = ca.MX.sym("x", 2 * free.size + n_inner + n - 1)
-    lat_e = [ca.MX(float(v)) for v in lat0]
-    lon_e = [ca.MX(float(v)) for v in lon0]
+    lat_e = [ca.MX(float(v)) for v in area.lat0]
+    lon_e = [ca.MX(float(v)) for v in area.lon0]
     for q, k in enumerate(free):
-        lat_e[k] = lat_lo[k] + s_lat[q] * xv[q]
-        lon_e[k] = lon_lo[k] + s_lon[q] * xv[free.size + q]
-    first_t = 2 * free.size + n_inner
-    t_e = [ca.MX(0.0), *(duration_h * xv[first_t + k] for k in range(n - 1))]
+        lat_e[k] = area.lat_lo[k] + s_lat[q] * xv[q]
+        lon_e[k] = area.lon_lo[k] + s_lon[q] * xv[free.size + q]
     lat_m, lon_m = ca.horzcat(*lat_e), ca.horzcat(*lon_e)
+    tau_a, tau_b = _piece_times(start, pieces, xv, 2 * free.size, duration_h, cfg)
     side = np.where(start.tack[:-1] >= 0, 1.0, -1.0)
+    leg_of = pieces.leg.tolist()
+    args = ca.vertcat(lat_m[0, leg_of], lon_m[0, leg_of], lat_m[0, [k + 1 for k in leg_of]],
+                      lon_m[0, [k + 1 for k in leg_of]], ca.DM(pieces.frac_a).T, ca.DM(pieces.frac_b).T,
+                      ca.horzcat(*tau_a), ca.horzcat(*tau_b), ca.DM(side[pieces.leg]).T)
+    out = piece_fn.map(pieces.leg.size)(args)
+    lengths = length_fn.map(n - 1)(ca.vertcat(lat_m[:-1], lon_m[:-1], lat_m[1:], lon_m[1:]))
+    n_p = pieces.leg.size
+    g = [ca.vec(out[0, :]), ca.vec(out[1, :]), ca.vec(out[2, :]), ca.vec(lengths)]
+    lbg = [np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.full(n - 1, _MIN_LEG_M / cfg.piece_m)]
+    ubg = [np.zeros(n_p), np.full(n_p, np.inf), np.full(n_p, np.inf), np.full(n - 1, 1.0 - _PIECE_SLACK)]
+    margins = ca.vertcat(ca.vec(out[1, :]), ca.vec(out[2, :]))
+    return _Program(xv, lat_m, lon_m, s_lat, s_lon, duration_h, pieces, margins, g, lbg, ubg)
+
+
+def _piece_times(start: Route, pieces: _Pieces, xv: Any, first: int, duration_h: float,
+                 cfg: _Settings) -> tuple[list[Any], list[Any]]:
+    """Start and end time of every piece (h after departure), as expressions of the variables ``xv``.
+
+    A leg's first piece starts after the manoeuvre at its first waypoint (``start``'s, timed by
+    ``cfg``), its last one ends at its last waypoint's time; the inner times are the variables from
+    index ``first`` on, then the waypoints' times (both scaled by ``duration_h``, h).
+    """
+    import casadi as ca
+
+    n = start.n_waypoints
+    first_t = first + int(np.sum(pieces.count - 1))
+    t_e = [ca.MX(0.0), *(duration_h * xv[first_t + k] for k in range(n - 1))]
     kinds = start.manoeuvres[:-1]
     f_h = np.select([kinds == "tack", kinds == "gybe"], [cfg.tack_s, cfg.gybe_s], 0.0) / 3600.0
-    tau_a, tau_b, inner = [], [], 2 * free.size
+    tau_a, tau_b, inner = [], [], first
     for k in range(n - 1):  # piece times: after the manoeuvre at the leg's start, then the inner ones
         times = [t_e[k] + f_h[k]]
         for _ in range(int(pieces.count[k]) - 1):
@@ -1001,64 +1129,104 @@ def _refine(
         times.append(t_e[k + 1])
         tau_a += times[:-1]
         tau_b += times[1:]
-    leg_of = pieces.leg.tolist()
-    args = ca.vertcat(lat_m[0, leg_of], lon_m[0, leg_of], lat_m[0, [k + 1 for k in leg_of]],
-                      lon_m[0, [k + 1 for k in leg_of]], ca.DM(pieces.frac_a).T, ca.DM(pieces.frac_b).T,
-                      ca.horzcat(*tau_a), ca.horzcat(*tau_b), ca.DM(side[pieces.leg]).T)
-    out = piece_fn.map(pieces.leg.size)(args)
-    lengths = length_fn.map(n - 1)(ca.vertcat(lat_m[:-1], lon_m[:-1], lat_m[1:], lon_m[1:]))
-    n_p = pieces.leg.size
-    g_parts = [ca.vec(out[0, :]), ca.vec(out[1, :]), ca.vec(out[2, :]), ca.vec(lengths)]
-    lbg = [np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.full(n - 1, _MIN_LEG_M / cfg.piece_m)]
-    ubg = [np.zeros(n_p), np.full(n_p, np.inf), np.full(n_p, np.inf), np.full(n - 1, 1.0 - _PIECE_SLACK)]
+    return tau_a, tau_b
 
-    # ------------------------------------------------------------ land and obstacles
-    n_samples = 0
-    if exact_land is not None or obstacles is not None:
-        step = GLOBE_STEP_DEG if exact_land is None else exact_land.step_deg
-        pad = (cfg.sample_step_m + cfg.margin_m) / M_PER_DEG_LAT + 2 * step
-        raster_box = (float(lat_lo.min() - pad), float(lat_hi.max() + pad), float(lon_lo.min() - pad),
-                      float(lon_hi.max() + pad))
-        sd = _signed_distance(raster_box, exact_land, obstacles, step)
-        if sd is not None:
-            buffer = cfg.buffer_scale * (0.5 * cfg.sample_step_m + (2.0 + _LAND_COARSEN) * step * M_PER_DEG_LAT)
-            reach = math.sqrt(2.0) * cfg.radius_m + cfg.margin_m + buffer
-            dist_fn = _land_spline(*sd, cap_m=reach + cfg.sample_step_m)
-            per_leg = max(1, math.ceil(cfg.piece_m / cfg.sample_step_m))
-            frac = (np.arange(per_leg) + 0.5) / per_leg
-            k_of = np.repeat(np.arange(n - 1), per_leg)
-            f_of = np.tile(frac, n - 1)
-            q_lat0 = lat0[k_of] + f_of * (lat0[k_of + 1] - lat0[k_of])
-            q_lon0 = lon0[k_of] + f_of * (lon0[k_of + 1] - lon0[k_of])
-            d0 = 1000.0 * np.asarray(dist_fn.map(k_of.size)(np.vstack([q_lat0, q_lon0]))).ravel()  # m
-            near = np.flatnonzero(d0 < reach)
-            if near.size:
-                k_n, f_n = k_of[near], ca.DM(f_of[near]).T
-                a, b = k_n.tolist(), (k_n + 1).tolist()
-                q_lat = lat_m[0, a] + f_n * (lat_m[0, b] - lat_m[0, a])
-                q_lon = lon_m[0, a] + f_n * (lon_m[0, b] - lon_m[0, a])
-                d = dist_fn.map(near.size)(ca.vertcat(q_lat, q_lon))
-                g_parts.append(ca.vec(d))
-                lbg.append(np.minimum(cfg.margin_m + buffer, d0[near]) / 1000.0)
-                ubg.append(np.full(near.size, np.inf))
-                n_samples = int(near.size)
 
-    # ------------------------------------------------------------ solve
-    x0 = np.concatenate([
-        (lat0[free] - lat_lo[free]) / s_lat,
-        (lon0[free] - lon_lo[free]) / s_lon,
-        pieces.inner_times_h / duration_h,
-        np.asarray(start.elapsed_s[1:], dtype=float) / 3600.0 / duration_h,
+@dataclass(frozen=True, eq=False)
+class _Constraints:
+    """A block of constraints ``lb <= g <= ub`` (CasADi expression, numpy bounds) of ``count`` rows."""
+
+    g: Any
+    lb: np.ndarray
+    ub: np.ndarray
+    count: int
+
+
+def _clearance(program: _Program, area: _Area, obstacles: Obstacles | None, cfg: _Settings) -> _Constraints | None:
+    """Land and obstacle constraints: the smooth signed distance at samples along the legs that can reach them.
+
+    Samples every ``cfg.sample_step_m`` (m) along each leg; only those whose starting position
+    lies within reach of land or an obstacle get a constraint: the distance (km) above
+    ``cfg.margin_m`` plus a buffer, or above its starting value when that is smaller. None when
+    there is nothing to keep clear of nearby.
+    """
+    import casadi as ca
+
+    exact_land = area.land
+    if exact_land is None and obstacles is None:
+        return None
+    lat0, lon0 = area.lat0, area.lon0
+    n = lat0.size
+    step = GLOBE_STEP_DEG if exact_land is None else exact_land.step_deg
+    pad = (cfg.sample_step_m + cfg.margin_m) / M_PER_DEG_LAT + 2 * step
+    raster_box = (float(area.lat_lo.min() - pad), float(area.lat_hi.max() + pad), float(area.lon_lo.min() - pad),
+                  float(area.lon_hi.max() + pad))
+    sd = _signed_distance(raster_box, exact_land, obstacles, step)
+    if sd is None:
+        return None
+    buffer = cfg.buffer_scale * (0.5 * cfg.sample_step_m + (2.0 + _LAND_COARSEN) * step * M_PER_DEG_LAT)
+    reach = math.sqrt(2.0) * cfg.radius_m + cfg.margin_m + buffer
+    dist_fn = _land_spline(*sd, cap_m=reach + cfg.sample_step_m)
+    per_leg = max(1, math.ceil(cfg.piece_m / cfg.sample_step_m))
+    frac = (np.arange(per_leg) + 0.5) / per_leg
+    k_of = np.repeat(np.arange(n - 1), per_leg)
+    f_of = np.tile(frac, n - 1)
+    q_lat0 = lat0[k_of] + f_of * (lat0[k_of + 1] - lat0[k_of])
+    q_lon0 = lon0[k_of] + f_of * (lon0[k_of + 1] - lon0[k_of])
+    d0 = 1000.0 * np.asarray(dist_fn.map(k_of.size)(np.vstack([q_lat0, q_lon0]))).ravel()  # m
+    near = np.flatnonzero(d0 < reach)
+    if not near.size:
+        return None
+    k_n, f_n = k_of[near], ca.DM(f_of[near]).T
+    a, b = k_n.tolist(), (k_n + 1).tolist()
+    lat_m, lon_m = program.lat, program.lon
+    q_lat = lat_m[0, a] + f_n * (lat_m[0, b] - lat_m[0, a])
+    q_lon = lon_m[0, a] + f_n * (lon_m[0, b] - lon_m[0, a])
+    d = dist_fn.map(near.size)(ca.vertcat(q_lat, q_lon))
+    return _Constraints(ca.vec(d), np.minimum(cfg.margin_m + buffer, d0[near]) / 1000.0,
+                        np.full(near.size, np.inf), int(near.size))
+
+
+def _initial_guess(program: _Program, area: _Area, start: Route) -> np.ndarray:
+    """The variables at ``start`` (its waypoints, its pieces' inner times and its waypoints' times), scaled."""
+    free = area.free
+    return np.concatenate([
+        (area.lat0[free] - area.lat_lo[free]) / program.s_lat,
+        (area.lon0[free] - area.lon_lo[free]) / program.s_lon,
+        program.pieces.inner_times_h / program.duration_h,
+        np.asarray(start.elapsed_s[1:], dtype=float) / 3600.0 / program.duration_h,
     ])
-    t_cap = min(t_max_h, (float(w_time[-1]) - t_depart) / 3600.0) / duration_h
+
+
+def _solve_program(program: _Program, clearance: _Constraints | None, area: _Area, start: Route, cfg: _Settings,
+                   stats: dict[str, Any]) -> np.ndarray:
+    """Solve the program with IPOPT from ``start``; returns the solver's last iterate (scaled variables).
+
+    The waypoints stay in their boxes, the times within the forecast; ``stats`` gets IPOPT's
+    status, success and iterations, the program's arrival time (s) and its size. Refuses a
+    non-finite iterate.
+    """
+    import casadi as ca
+
+    x0 = _initial_guess(program, area, start)
+    n_free = area.free.size
+    t_cap = area.t_end_h / program.duration_h
     lbx = np.zeros(x0.size)
-    ubx = np.concatenate([np.ones(2 * free.size), np.full(n_inner + n - 1, t_cap)])
+    ubx = np.concatenate([np.ones(2 * n_free), np.full(program.n_times, t_cap)])
+    lbg, ubg = list(program.lbg), list(program.ubg)
     # the start is feasible by construction: a graph leg pinched below the beat angle (or run
     # deeper than the run angle) may stay as it is, never go further (else IPOPT can declare the
     # whole program infeasible: a 1000 nm upwind route with 70 such legs)
-    margins = np.asarray(ca.Function("sailopt_start_margins", [xv], [ca.vertcat(ca.vec(out[1, :]), ca.vec(out[2, :]))])(x0)).ravel()
+    n_p = program.pieces.leg.size
+    margins = np.asarray(ca.Function("sailopt_start_margins", [program.x], [program.margins])(x0)).ravel()
     lbg[1], lbg[2] = np.minimum(0.0, margins[:n_p]), np.minimum(0.0, margins[n_p:])
+    g_parts = list(program.g)
+    if clearance is not None:
+        g_parts.append(clearance.g)
+        lbg.append(clearance.lb)
+        ubg.append(clearance.ub)
     g = ca.vertcat(*g_parts)
+    xv = program.x
     # adaptive barrier update: on the GFS Biscay passage (fronts, 10 min pieces) the monotone one ran
     # into the 600-iteration limit (41 s); adaptive converges in 62 iterations (6 s), same route
     solver = ca.nlpsol("sailopt_refine", "ipopt", {"x": xv, "f": xv[-1], "g": g}, {
@@ -1073,18 +1241,24 @@ def _refine(
         status=str(solver_stats.get("return_status", "")),
         success=bool(solver_stats.get("success", False)),
         iterations=int(solver_stats.get("iter_count", -1)),
-        nlp_duration_s=float(x_opt[-1] * duration_h * 3600.0),
+        nlp_duration_s=float(x_opt[-1] * program.duration_h * 3600.0),
         variables=int(x_opt.size),
         constraints=int(g.shape[0]),
-        land_samples=n_samples,
+        land_samples=0 if clearance is None else clearance.count,
     )
     if not np.all(np.isfinite(x_opt)):
         raise _Rejected(f"solver failed: {stats['status']} (non-finite iterate)")
-    lat_r, lon_r = lat0.copy(), lon0.copy()
-    lat_r[free] = lat_lo[free] + s_lat * x_opt[: free.size]
-    lon_r[free] = lon_lo[free] + s_lon * x_opt[free.size : 2 * free.size]
-    lon_r = lon_r + (lon_ref[0] - lon0[0])
-    return _check(route, wind, polar, lat_r, lon_r, t_depart, exact_land, obstacles, cfg, stats, start.via_index)
+    return x_opt
+
+
+def _solution_waypoints(program: _Program, area: _Area, x_opt: np.ndarray,
+                        start: Route) -> tuple[np.ndarray, np.ndarray]:
+    """The waypoints (lat, lon, degrees) of the scaled solution ``x_opt``, longitudes in ``start``'s convention."""
+    free = area.free
+    lat_r, lon_r = area.lat0.copy(), area.lon0.copy()
+    lat_r[free] = area.lat_lo[free] + program.s_lat * x_opt[: free.size]
+    lon_r[free] = area.lon_lo[free] + program.s_lon * x_opt[free.size : 2 * free.size]
+    return lat_r, lon_r + (float(start.lon[0]) - area.lon0[0])
 
 
 @dataclass(frozen=True)
@@ -1152,30 +1326,13 @@ def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, pie
     ``(lat1, lon1) -> (lat2, lon2)`` (degrees) sailed from ``ta`` to ``tb`` (h after departure) on
     the tack ``side`` (+-1) gives the scaled residual ``((tb - ta) v - (fb - fa) L) / piece_m``
     (``v`` the polar speed at the piece's middle, at the middle time) and the scaled margins to
-    the beat and run angles there. ``length([lat1, lon1, lat2, lon2])`` is ``L / piece_m``.
+    the beat and run angles there. ``length([lat1, lon1, lat2, lon2])`` is ``L / piece_m``. The
+    geometry (``L``, the middle point and the course there) is :func:`sailopt.geo.leg_point_casadi`.
     """
     import casadi as ca
 
     p = ca.MX.sym("p", 9)
-    phi1, phi2 = p[0] * _DEG, p[2] * _DEG
-    dlmb = (p[3] - p[1]) * _DEG
-    length = _gc_length(phi1, phi2, dlmb)
-    # unit vectors with point 1 on the meridian 0 (longitudes relative to it stay continuous)
-    p1 = ca.vertcat(ca.cos(phi1), 0.0, ca.sin(phi1))
-    p2 = ca.vertcat(ca.cos(phi2) * ca.cos(dlmb), ca.cos(phi2) * ca.sin(dlmb), ca.sin(phi2))
-    delta = length / EARTH_RADIUS_M
-    fm = 0.5 * (p[4] + p[5])
-    sin_delta = ca.fmax(ca.sin(delta), 1e-12)  # legs are >= _MIN_LEG_M long; keeps an infeasible iterate finite
-    xyz = (ca.sin((1.0 - fm) * delta) * p1 + ca.sin(fm * delta) * p2) / sin_delta
-    tangent = -ca.cos((1.0 - fm) * delta) * p1 + ca.cos(fm * delta) * p2
-    x, y, z = xyz[0], xyz[1], xyz[2]
-    rho = ca.sqrt(x * x + y * y + 1e-30)
-    east = (x * tangent[1] - y * tangent[0]) / rho
-    north = tangent[2] * rho - z * (x * tangent[0] + y * tangent[1]) / rho
-    norm = ca.sqrt(east * east + north * north + 1e-30)
-    sin_c, cos_c = east / norm, north / norm
-    lat_m = ca.atan2(z, rho) / _DEG
-    lon_m = p[1] + ca.atan2(y, x) / _DEG
+    length, lat_m, lon_m, sin_c, cos_c = leg_point_casadi(p[0], p[1], p[2], p[3], 0.5 * (p[4] + p[5]))
     uv = wind_fn(ca.vertcat(0.5 * (p[6] + p[7]), lat_m, lon_m))
     tws = ca.sqrt(uv[0] ** 2 + uv[1] ** 2 + 1e-12)
     sin_w, cos_w = -uv[0] / tws, -uv[1] / tws  # direction the wind comes from
@@ -1189,16 +1346,8 @@ def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, pie
     high = ca.fmin(run_fn(tws_kn) + RUN_MARGIN_DEG, MAX_TWA_DEG) - twa
     piece = ca.Function("sailopt_piece", [p], [ca.vertcat(dyn / piece_m, low / 10.0, high / 10.0)])
     q = ca.MX.sym("q", 4)
-    leg_length = _gc_length(q[0] * _DEG, q[2] * _DEG, (q[3] - q[1]) * _DEG)
+    leg_length = distance_m_casadi(q[0], q[1], q[2], q[3])
     return piece, ca.Function("sailopt_leg_length", [q], [leg_length / piece_m])
-
-
-def _gc_length(phi1: Any, phi2: Any, dlmb: Any) -> Any:
-    """Great-circle length (m, haversine) between latitudes ``phi1``, ``phi2`` (rad) ``dlmb`` (rad) apart, symbolically."""
-    import casadi as ca
-
-    h = ca.sin(0.5 * (phi2 - phi1)) ** 2 + ca.cos(phi1) * ca.cos(phi2) * ca.sin(0.5 * dlmb) ** 2
-    return 2.0 * EARTH_RADIUS_M * ca.asin(ca.sqrt(h + 1e-30))
 
 
 _PIECE_SLACK = 1e-3
@@ -1215,10 +1364,22 @@ def _check(
     land: LandMask | None, obstacles: Obstacles | None, cfg: _Settings, stats: Mapping[str, Any],
     via_index: tuple[int, ...],
 ) -> tuple[Route | None, str]:
-    """Sail the refined waypoints exactly and check them against land and obstacles."""
+    """Sail the refined waypoints exactly (:func:`_sail_refined`) and accept or refuse them (:func:`_verdict`)."""
+    refined = _sail_refined(wind, polar, lat, lon, t_depart, cfg, stats, via_index)
+    return refined, _verdict(route, refined, lat, lon, wind, polar, t_depart, land, obstacles, cfg, stats)
+
+
+def _sail_refined(wind: Any, polar: Any, lat: np.ndarray, lon: np.ndarray, t_depart: float, cfg: _Settings,
+                  stats: Mapping[str, Any], via_index: tuple[int, ...]) -> Route:
+    """The refined waypoints (degrees) sailed by the route physics from ``t_depart`` (s since 1970).
+
+    Raises :class:`_Unsailable` when one of the refined legs (none longer than a piece, and not
+    yet cut like the physics) cannot be sailed, so the program can sample it as the physics does,
+    and :class:`_Rejected` for any other failure.
+    """
     try:
-        refined = evaluate_path(lat, lon, wind, polar, t_depart, cfg.tack_s, cfg.gybe_s, cfg.piece_m,
-                                via_index=via_index)
+        return evaluate_path(lat, lon, wind, polar, t_depart, cfg.tack_s, cfg.gybe_s, cfg.piece_m,
+                             via_index=via_index)
     except (NoRouteError, ValueError) as exc:
         text = f"refined route cannot be sailed ({stats.get('status')}): {exc}"
         leg = getattr(exc, "segment_index", None)
@@ -1226,20 +1387,31 @@ def _check(
         if leg is not None and unsplit and leg not in cfg.dense_legs:
             raise _Unsailable(text, leg) from exc
         raise _Rejected(text) from exc
+
+
+def _verdict(route: Route, refined: Route, lat: np.ndarray, lon: np.ndarray, wind: Any, polar: Any, t_depart: float,
+             land: LandMask | None, obstacles: Obstacles | None, cfg: _Settings, stats: Mapping[str, Any]) -> str:
+    """Why ``refined`` (the waypoints ``lat``, ``lon`` sailed) is accepted (the reason starts with "accepted")
+    or refused in place of the graph ``route``.
+
+    Its legs must stay clear of land (exactly, on the raster) and of the obstacles, it must sail faster than
+    ``route`` in the route physics, be sailable in the fine-step check and faster there than the
+    graph route was (``cfg.graph_check_s``, s); ``stats`` gets its check time ``check_refined_s``.
+    """
     if land is not None and np.any(land.segments_on_land(lat[:-1], lon[:-1], lat[1:], lon[1:])):
-        return refined, f"{_LAND_REJECTION} land or its margin ({stats.get('status')})"
+        return f"{_LAND_REJECTION} land or its margin ({stats.get('status')})"
     if obstacles is not None and np.any(obstacles.segments_blocked(lat[:-1], lon[:-1], lat[1:], lon[1:])):
-        return refined, f"{_LAND_REJECTION} an obstacle ({stats.get('status')})"
+        return f"{_LAND_REJECTION} an obstacle ({stats.get('status')})"
     gain = route.duration_s - refined.duration_s
     if not gain > 0:
-        return refined, f"not faster: refined {refined.duration_s:.1f} s >= graph {route.duration_s:.1f} s"
+        return f"not faster: refined {refined.duration_s:.1f} s >= graph {route.duration_s:.1f} s"
     check = sail_check(refined.lat, refined.lon, wind, polar, t_depart, tack_time_s=cfg.tack_s,
                        gybe_time_s=cfg.gybe_s)
     stats["check_refined_s"] = check.duration_s
     if not check.sailable:
-        return refined, f"rejected: the fine-step check cannot sail the refined route: {check.reason}"
+        return f"rejected: the fine-step check cannot sail the refined route: {check.reason}"
     if not check.duration_s < cfg.graph_check_s:
-        return refined, (f"not faster in the fine-step check: refined {check.duration_s:.1f} s >= "
-                         f"graph {cfg.graph_check_s:.1f} s")
-    return refined, (f"accepted: {gain:.1f} s ({100 * gain / route.duration_s:.3f} %) faster "
-                     f"({stats.get('status')})")
+        return (f"not faster in the fine-step check: refined {check.duration_s:.1f} s >= "
+                f"graph {cfg.graph_check_s:.1f} s")
+    return (f"accepted: {gain:.1f} s ({100 * gain / route.duration_s:.3f} %) faster "
+            f"({stats.get('status')})")

@@ -24,6 +24,7 @@ from functools import cached_property
 
 import numpy as np
 
+from sailopt.errors import ArgumentError
 from sailopt.geo import EARTH_RADIUS_M
 
 _CHUNK = 200_000
@@ -62,11 +63,11 @@ class Region:
 
     def __post_init__(self) -> None:
         if self.kind not in ("ellipse", "capsule"):
-            raise ValueError(f"kind must be 'ellipse' or 'capsule', got {self.kind!r}")
+            raise ArgumentError(f"kind must be 'ellipse' or 'capsule', got {self.kind!r}")
         if self.lat.shape != self.lon.shape or self.lat.ndim != 1 or self.lat.size < 2:
-            raise ValueError("a region needs a polyline of at least two (lat, lon) vertices")
+            raise ArgumentError("a region needs a polyline of at least two (lat, lon) vertices")
         if self.size_m.shape != (self.lat.size - 1,) or not np.all(self.size_m > 0):
-            raise ValueError("a region needs one positive size per segment")
+            raise ArgumentError("a region needs one positive size per segment")
 
     @property
     def n_shapes(self) -> int:
@@ -112,7 +113,7 @@ class Region:
         Returns latitudes and longitudes, degrees (longitudes in [-180, 180]).
         """
         if not (density_per_m2 > 0 and math.isfinite(density_per_m2)):
-            raise ValueError(f"density must be positive, got {density_per_m2}")
+            raise ArgumentError(f"density must be positive, got {density_per_m2}")
         *_, caps = self._geometry
         cap_area = 2.0 * math.pi * (1.0 - np.cos(caps[:, 3])) * EARTH_RADIUS_M**2
         counts = rng.poisson(cap_area * density_per_m2)

@@ -29,14 +29,15 @@ from __future__ import annotations
 import logging
 import math
 import time as _time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from sailopt.errors import NoRouteError, SailoptError
+from sailopt.errors import ArgumentError, NoRouteError, SailoptError
 from sailopt.geo import EARTH_RADIUS_M, LocalProjection, distance_m
 from sailopt.routing.graph import Graph
 from sailopt.routing.land import M_PER_DEG_LAT, LandMask
@@ -89,9 +90,9 @@ class SamplingBias:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.coast) and self.coast >= 0):
-            raise ValueError(f"the coast share must be >= 0, got {self.coast}")
+            raise ArgumentError(f"the coast share must be >= 0, got {self.coast}")
         if not (math.isfinite(self.coast_sigma_frac) and self.coast_sigma_frac > 0):
-            raise ValueError(f"the coast spread must be positive, got {self.coast_sigma_frac}")
+            raise ArgumentError(f"the coast spread must be positive, got {self.coast_sigma_frac}")
 
 
 @dataclass(frozen=True)
@@ -381,6 +382,8 @@ def build_roadmap(
 
     Raises
     ------
+    sailopt.errors.ArgumentError
+        Malformed points, a non-positive spacing or radius, or an unknown ``land``.
     InvalidPointError
         A route point is on land, inside an obstacle or outside the forecast.
     NoRouteError
@@ -388,79 +391,174 @@ def build_roadmap(
     """
     t_start = _time.perf_counter()
     timings: dict[str, float] = {}
-    report: Progress = progress if progress is not None else (lambda stage, done, total: None)
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
-        raise ValueError("points must be a sequence of at least two finite (lat, lon) pairs")
-    for name, value in (("spacing_m", spacing_m), ("radius_m", radius_m)):
-        if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be positive, got {value}")
+    report: Progress = progress if progress is not None else _no_progress
+    pts = _checked_points(points)
+    layout = _Layout(spacing_m, radius_m, seed, SamplingBias() if bias is None else bias)
+    if isinstance(land, str) and land != "globe":
+        raise ArgumentError(f"land must be a LandMask, 'globe' or None, got {land!r}")
     labels = point_labels(pts.shape[0])
     time_ref = wind.time[0] if time is None else np.datetime64(time, "ns")
-    bias = SamplingBias() if bias is None else bias
     lon0 = float(wind.lon[0])
     p_lat = pts[:, 0]
     p_lon = _forecast_lon(pts[:, 1], pts[0, 1], lon0)
     box = region_bounds(region, lon0, wind)
 
     report("land", 0, 1)
-    t0 = _time.perf_counter()
-    if isinstance(land, str):
-        if land != "globe":
-            raise ValueError(f"land must be a LandMask, 'globe' or None, got {land!r}")
-        land = LandMask.from_globe(*box, margin_m=land_margin_m)
-    domain = _Domain(box, land, obstacles, wind, time_ref)
-    timings["land"] = _time.perf_counter() - t0
+    with _timed(timings, "land"):
+        land = LandMask.from_globe(*box, margin_m=land_margin_m) if isinstance(land, str) else land
+        domain = _Domain(box, land, obstacles, wind, time_ref)
     report("land", 1, 1)
     _validate_points(labels, p_lat, p_lon, domain)
 
+    with _timed(timings, "sample"):
+        nodes = _nodes(domain, region, layout, keep, p_lat, p_lon, report)
+        timings["ompl"] = nodes.ompl_s
+
+    report("pairs", 0, 1)
+    with _timed(timings, "pairs"):
+        i, j = _link(nodes.lat, nodes.lon, layout.radius_m, layout.most_neighbours)
+    report("pairs", 1, 1)
+
+    with _timed(timings, "check"):
+        edges = _edges(domain, nodes, i, j, report)
+
+    with _timed(timings, "graph"):
+        graph, degree = _graph(nodes, edges, labels, layout.radius_m)
+    report("graph", 1, 1)
+    timings["total"] = _time.perf_counter() - t_start
+    return Roadmap(graph, _stats(nodes, edges, degree, layout, region, box, timings))
+
+
+def _no_progress(stage: str, done: int, total: int) -> None:
+    """The default ``progress``: reports nothing."""
+
+
+@contextmanager
+def _timed(timings: dict[str, float], stage: str) -> Iterator[None]:
+    """Record the wall time of the block as ``timings[stage]``, s."""
     t0 = _time.perf_counter()
-    s_lat, s_lon, timings["ompl"] = _grow_nodes(domain, region, spacing_m, radius_m, bias, seed, report)
-    k_lat, k_lon, k_new, k_ids = _kept_path(keep, p_lat, p_lon, lon0)
+    yield
+    timings[stage] = _time.perf_counter() - t0
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """How densely a roadmap samples and links its region (the settings of :func:`build_roadmap`).
+
+    ``spacing_m``: mean node spacing of the uniform sample, m; ``radius_m``: longest link, m;
+    ``seed``: the sampler's seed; ``bias``: the share of nodes near coasts and obstacles.
+    """
+
+    spacing_m: float
+    radius_m: float
+    seed: int
+    bias: SamplingBias
+
+    def __post_init__(self) -> None:
+        for name, value in (("spacing_m", self.spacing_m), ("radius_m", self.radius_m)):
+            if not (math.isfinite(value) and value > 0):
+                raise ArgumentError(f"{name} must be positive, got {value}")
+
+    @property
+    def most_neighbours(self) -> int:
+        """Most links per node: :data:`NEIGHBOUR_CAP` times a uniform sample's mean count within the
+        radius, 8 at least."""
+        return max(8, math.ceil(NEIGHBOUR_CAP * math.pi * (self.radius_m / self.spacing_m) ** 2))
+
+
+def _checked_points(points: Sequence[tuple[float, float]]) -> np.ndarray:
+    """The route points as an ``(n, 2)`` float array of (lat, lon), degrees; refuses fewer than two or non-finite."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
+        raise ArgumentError("points must be a sequence of at least two finite (lat, lon) pairs")
+    return pts
+
+
+@dataclass(frozen=True, eq=False)
+class _Nodes:
+    """The roadmap's nodes: ``lat``, ``lon`` (degrees, forecast convention), the sampled ones first
+    (``n_sampled``), then the kept path's new ones, then the route points; ``kept`` the node of each
+    kept-path point, in order; ``ompl_s`` OMPL's growth time, s."""
+
+    lat: np.ndarray
+    lon: np.ndarray
+    n_sampled: int
+    kept: np.ndarray
+    ompl_s: float
+
+    @property
+    def size(self) -> int:
+        """Number of nodes."""
+        return int(self.lat.size)
+
+
+def _nodes(domain: _Domain, region: Region, layout: _Layout, keep: tuple[np.ndarray, np.ndarray] | None,
+           p_lat: np.ndarray, p_lon: np.ndarray, report: Progress) -> _Nodes:
+    """All the nodes: those sampled in ``region`` (:func:`_grow_nodes`), the kept path's and the route points'
+    (``p_lat``, ``p_lon``, degrees, last)."""
+    s_lat, s_lon, ompl_s = _grow_nodes(domain, region, layout, report)
+    k_lat, k_lon, k_new, k_ids = _kept_path(keep, p_lat, p_lon, float(domain.wind.lon[0]))
     lat = np.concatenate([s_lat, k_lat[k_new], p_lat])
     lon = np.concatenate([s_lon, k_lon[k_new], p_lon])
     n_sampled, n = s_lat.size, lat.size
     k_ids = np.where(k_new, n_sampled + np.cumsum(k_new) - 1, n - p_lat.size + k_ids)
-    timings["sample"] = _time.perf_counter() - t0
+    return _Nodes(lat, lon, int(n_sampled), k_ids, ompl_s)
 
-    report("pairs", 0, 1)
-    t0 = _time.perf_counter()
-    i, j = _link(lat, lon, radius_m, max(8, math.ceil(NEIGHBOUR_CAP * math.pi * (radius_m / spacing_m) ** 2)))
-    timings["pairs"] = _time.perf_counter() - t0
-    report("pairs", 1, 1)
 
-    t0 = _time.perf_counter()
-    ok, n_land, n_obs = _sea_edges(domain, lat, lon, i, j, report)
+@dataclass(frozen=True, eq=False)
+class _Edges:
+    """Undirected edges ``(i, j)`` of the roadmap, and how many of the ``n_candidates`` linked pairs the land
+    (``n_land``) and the obstacles (``n_obstacles``) rejected."""
+
+    i: np.ndarray
+    j: np.ndarray
+    n_candidates: int
+    n_land: int
+    n_obstacles: int
+
+
+def _edges(domain: _Domain, nodes: _Nodes, i: np.ndarray, j: np.ndarray, report: Progress) -> _Edges:
+    """The candidate pairs ``(i, j)`` clear of land and obstacles (:func:`_sea_edges`), plus the kept path's own
+    edges (already sailed by a previous stage)."""
+    ok, n_land, n_obs = _sea_edges(domain, nodes.lat, nodes.lon, i, j, report)
     n_candidates = int(i.size)
     i, j = i[ok], j[ok]
-    if k_ids.size > 1:  # the kept path's own edges, already sailed by a previous stage
+    k_ids = nodes.kept
+    if k_ids.size > 1:
         i, j = np.concatenate([i, k_ids[:-1]]), np.concatenate([j, k_ids[1:]])
-    timings["check"] = _time.perf_counter() - t0
+    return _Edges(i, j, n_candidates, n_land, n_obs)
 
-    t0 = _time.perf_counter()
+
+def _graph(nodes: _Nodes, edges: _Edges, labels: list[str], radius_m: float) -> tuple[Graph, np.ndarray]:
+    """The directed graph (both directions of every edge) with the route points named by ``labels``, and the
+    nodes' degrees; refuses a route point without an edge (within ``radius_m``, m)."""
+    n, i, j = nodes.size, edges.i, edges.j
     degree = np.bincount(np.concatenate([i, j]), minlength=n)
-    names = {label: n - pts.shape[0] + k for k, label in enumerate(labels)}
+    names = {label: n - len(labels) + k for k, label in enumerate(labels)}
     for label, node in names.items():
         if degree[node] == 0:
             raise NoRouteError(
                 f"{_label_text(label)} has no sea edge within {radius_m:.0f} m; "
                 f"use more nodes"
             )
-    graph = Graph.from_edges(lat, lon, np.concatenate([i, j]), np.concatenate([j, i]), names=names)
-    timings["graph"] = _time.perf_counter() - t0
-    report("graph", 1, 1)
-    timings["total"] = _time.perf_counter() - t_start
+    graph = Graph.from_edges(nodes.lat, nodes.lon, np.concatenate([i, j]), np.concatenate([j, i]), names=names)
+    return graph, degree
 
+
+def _stats(nodes: _Nodes, edges: _Edges, degree: np.ndarray, layout: _Layout, region: Region,
+           box: tuple[float, float, float, float], timings: dict[str, float]) -> RoadmapStats:
+    """The build's :class:`RoadmapStats` (logged at INFO)."""
+    n = nodes.size
     mean_degree = float(degree.mean())
     n_isolated = int((degree == 0).sum())
     _LOG.info("roadmap (%s): %d nodes, %d edges, mean degree %.1f, %d isolated nodes (spacing %.0f m, links <= %.0f m)",
-              region.kind, n, i.size, mean_degree, n_isolated, spacing_m, radius_m)
-    stats = RoadmapStats(
-        n_nodes=n, n_sampled=n_sampled, n_edges=int(i.size), n_candidates=n_candidates,
-        n_rejected_land=n_land, n_rejected_obstacles=n_obs, mean_degree=mean_degree, n_isolated=n_isolated,
-        spacing_m=float(spacing_m), radius_m=float(radius_m), region=region.kind, bounds=box, timings_s=timings,
+              region.kind, n, edges.i.size, mean_degree, n_isolated, layout.spacing_m, layout.radius_m)
+    return RoadmapStats(
+        n_nodes=n, n_sampled=nodes.n_sampled, n_edges=int(edges.i.size), n_candidates=edges.n_candidates,
+        n_rejected_land=edges.n_land, n_rejected_obstacles=edges.n_obstacles, mean_degree=mean_degree,
+        n_isolated=n_isolated, spacing_m=float(layout.spacing_m), radius_m=float(layout.radius_m), region=region.kind,
+        bounds=box, timings_s=timings,
     )
-    return Roadmap(graph, stats)
 
 
 def _kept_path(keep: tuple[np.ndarray, np.ndarray] | None, p_lat: np.ndarray, p_lon: np.ndarray,
@@ -474,12 +572,14 @@ def _kept_path(keep: tuple[np.ndarray, np.ndarray] | None, p_lat: np.ndarray, p_
     return k_lat, k_lon, ~same.any(axis=1), np.argmax(same, axis=1)
 
 
-def _grow_nodes(domain: _Domain, region: Region, spacing_m: float, radius_m: float, bias: SamplingBias,
-                seed: int, report: Progress) -> tuple[np.ndarray, np.ndarray, float]:
+def _grow_nodes(domain: _Domain, region: Region, layout: _Layout,
+                report: Progress) -> tuple[np.ndarray, np.ndarray, float]:
     """The region's sampled nodes (lat, lon), as OMPL's PRM milestones in sampling order, and OMPL's time, s."""
     from sailopt.routing.ompl_adapter import grow_roadmap
 
-    sampler = _NodeSampler(domain, region, spacing_m, bias.coast_sigma_frac * radius_m, bias.coast, seed)
+    bias = layout.bias
+    sampler = _NodeSampler(domain, region, layout.spacing_m, bias.coast_sigma_frac * layout.radius_m, bias.coast,
+                           layout.seed)
     proj = domain.proj
     lat_min, lat_max, lon_min, lon_max = domain.box
     bx, by = proj.forward(np.array([lat_min, lat_max, lat_min, lat_max]), np.array([lon_min, lon_min, lon_max, lon_max]))

@@ -190,7 +190,13 @@ class Route:
         return self.time[-1]
 
     def names(self) -> list[str]:
-        """Waypoint names: ``"start"``, ``"via1"``, ... , ``"goal"``, and ``"WP007"`` for the others."""
+        """Waypoint names: ``"start"``, ``"via1"``, ... , ``"goal"``, and ``"WP007"`` for the others.
+
+        Returns
+        -------
+        list of str
+            One name per waypoint, in route order.
+        """
         names = [f"WP{i:03d}" for i in range(self.n_waypoints)]
         names[0], names[-1] = "start", "goal"
         for k, i in enumerate(self.via_index, start=1):
@@ -198,7 +204,13 @@ class Route:
         return names
 
     def tack_names(self) -> list[str]:
-        """Per waypoint ``"starboard"``, ``"port"`` or ``""`` (arrival)."""
+        """Per waypoint ``"starboard"``, ``"port"`` or ``""`` (arrival).
+
+        Returns
+        -------
+        list of str
+            The tack of the segment leaving each waypoint, in route order.
+        """
         return [{1: "starboard", -1: "port"}.get(int(t), "") for t in self.tack]
 
     # ------------------------------------------------------------------ conversion
@@ -207,6 +219,13 @@ class Route:
         """A JSON-ready description: totals, then one dict per waypoint (times ISO 8601 UTC, NaN as None).
 
         Longitudes are given in [-180, 180), as in the GPX and GeoJSON exports.
+
+        Returns
+        -------
+        dict of str to Any
+            ``depart``, ``arrive``, the totals (durations s, distances m, tack and gybe counts,
+            ``timings``), and ``waypoints``: a list of per-waypoint dicts (name, time, elapsed s,
+            lat/lon degrees, wind, TWA, speed, course, tack, manoeuvre, cumulative m).
         """
         names = self.names()
         tacks = self.tack_names()
@@ -243,7 +262,15 @@ class Route:
         }
 
     def to_dataframe(self) -> Any:
-        """The per-waypoint values as a :class:`pandas.DataFrame` indexed by waypoint name."""
+        """The per-waypoint values as a :class:`pandas.DataFrame` indexed by waypoint name.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per waypoint (index ``name``, as :meth:`names`); columns as the route's
+            per-waypoint arrays (units as theirs), ``tack`` as :meth:`tack_names`, and ``node``
+            when the route has graph node indices.
+        """
         import pandas as pd
 
         frame = pd.DataFrame(

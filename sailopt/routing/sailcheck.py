@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from sailopt.errors import ArgumentError
 from sailopt.geo import EARTH_RADIUS_M
 from sailopt.units import KNOT_MS
 from sailopt.weather.windfield import to_epoch_seconds
@@ -40,7 +41,7 @@ MAX_WAIT_S = 6 * 3600.0
 class SailCheck:
     """Outcome of :func:`sail_check`.
 
-    Attributes
+    Parameters
     ----------
     duration_s : float
         Time from departure to the last waypoint, s (up to where the boat got stuck when not
@@ -76,7 +77,19 @@ class SailCheck:
     track: dict[str, np.ndarray]
 
     def max_wind_shift_deg(self, window_s: float = 3 * 3600.0) -> float:
-        """Largest change of the wind's direction the boat meets within ``window_s`` seconds, degrees."""
+        """Largest change of the wind's direction the boat meets within ``window_s`` seconds, degrees.
+
+        Parameters
+        ----------
+        window_s : float
+            Length of the sliding window over the track, s.
+
+        Returns
+        -------
+        float
+            Largest spread (max - min, unwrapped) of ``twd_deg`` over the track's steps in any
+            window, degrees, >= 0.
+        """
         t = self.track["time_s"]
         twd = np.unwrap(np.radians(self.track["twd_deg"]))
         best = 0.0
@@ -120,13 +133,14 @@ def sail_check(
     Returns
     -------
     SailCheck
+        Durations, whether the route could be sailed (and why not), manoeuvres and the track.
     """
     lat_a = np.asarray(lat, dtype=float)
     lon_a = np.asarray(lon, dtype=float)
     if lat_a.ndim != 1 or lat_a.shape != lon_a.shape or lat_a.size < 2:
-        raise ValueError("lat and lon must be 1-D arrays of the same length >= 2")
+        raise ArgumentError("lat and lon must be 1-D arrays of the same length >= 2")
     if not (math.isfinite(step_s) and step_s > 0):
-        raise ValueError(f"step_s must be a positive number of seconds, got {step_s!r}")
+        raise ArgumentError(f"step_s must be a positive number of seconds, got {step_s!r}")
     t0 = float(to_epoch_seconds(depart))
     field = ScalarWind(wind)
     track: list[tuple[float, ...]] = []

@@ -52,7 +52,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sailopt.errors import NoRouteError
+from sailopt.errors import ArgumentError, NoRouteError
 from sailopt.geo import distance_m
 from sailopt.routing import kernels
 from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_TACK_TIME_S
@@ -133,8 +133,8 @@ def fastest_route(
         wind"``, ``"outside forecast area"`` or ``"no sailable sequence"``), ``leg``, ``target_node``,
         ``closest_node``, ``closest_lat``, ``closest_lon``, ``closest_time`` (the settled node
         nearest the target and when it was reached), ``closest_distance_m`` and ``stats``.
-    ValueError
-        Malformed waypoints or manoeuvre times.
+    sailopt.errors.ArgumentError
+        Malformed waypoints or manoeuvre times (a ``ValueError``).
     """
     t_begin = _time.perf_counter()
     tack_s, gybe_s = check_manoeuvre_times(tack_time_s, gybe_time_s)
@@ -194,13 +194,13 @@ def fastest_route(
 def _check_waypoints(waypoints: Sequence[int], n_nodes: int) -> list[int]:
     nodes = [int(w) for w in waypoints]
     if len(nodes) < 2:
-        raise ValueError(f"need at least a start and a goal node, got {nodes}")
+        raise ArgumentError(f"need at least a start and a goal node, got {nodes}")
     bad = [w for w in nodes if not 0 <= w < n_nodes]
     if bad:
-        raise ValueError(f"waypoint nodes {bad} are not in the graph (0..{n_nodes - 1})")
+        raise ArgumentError(f"waypoint nodes {bad} are not in the graph (0..{n_nodes - 1})")
     for a, b in itertools.pairwise(nodes):
         if a == b:
-            raise ValueError(f"consecutive waypoints are the same node {a}")
+            raise ArgumentError(f"consecutive waypoints are the same node {a}")
     return nodes
 
 

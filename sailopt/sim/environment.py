@@ -33,8 +33,29 @@ __all__ = ["ForecastWind", "UniformWind", "WindProvider", "apparent_wind_body"]
 class WindProvider(Protocol):
     """Anything giving the true wind in NWU at a time and position."""
 
+    # A Protocol is not instantiated: the (*args, **kwargs) numpydoc sees is typing's placeholder
+    # __init__, not parameters of this class.
+    # numpydoc ignore=PR01
+
     def true_wind_nwu(self, t_s: float, x_m: float, y_m: float) -> tuple[float, float]:
-        """True wind velocity ``(w_x, w_y)`` in NWU, m/s, at time ``t_s`` (s) and NWU position (m)."""
+        """True wind velocity ``(w_x, w_y)`` in NWU, m/s, at time ``t_s`` (s) and NWU position (m).
+
+        Parameters
+        ----------
+        t_s : float
+            Simulation time, s.
+        x_m : float
+            North position, m (NWU).
+        y_m : float
+            West position, m (NWU).
+
+        Returns
+        -------
+        w_x : float
+            North component of the velocity of the air (where the wind blows to), m/s.
+        w_y : float
+            West component, m/s.
+        """
         ...
 
 
@@ -64,13 +85,45 @@ class UniformWind:
 
     @classmethod
     def at_twa(cls, speed_ms: float, twa_deg: float, heading_deg: float = 0.0) -> UniformWind:
-        """The wind a boat on compass ``heading_deg`` sees at signed true wind angle ``twa_deg``."""
+        """The wind a boat on compass ``heading_deg`` sees at signed true wind angle ``twa_deg``.
+
+        Parameters
+        ----------
+        speed_ms : float
+            True wind speed, m/s (>= 0).
+        twa_deg : float
+            Signed true wind angle, degrees, positive over starboard.
+        heading_deg : float
+            Compass heading of the boat, degrees clockwise from north.
+
+        Returns
+        -------
+        UniformWind
+            That wind, with its meteorological "from" direction.
+        """
         w = wind_from_twa(speed_ms, math.radians(twa_deg), float(compass_to_yaw(heading_deg)))
         _, direction = nwu_to_wind(*w)
         return cls(float(speed_ms), float(direction))
 
     def true_wind_nwu(self, t_s: float, x_m: float, y_m: float) -> tuple[float, float]:
-        """True wind in NWU (m/s); independent of time and position."""
+        """True wind in NWU (m/s); independent of time and position.
+
+        Parameters
+        ----------
+        t_s : float
+            Simulation time, s (unused).
+        x_m : float
+            North position, m (NWU; unused).
+        y_m : float
+            West position, m (NWU; unused).
+
+        Returns
+        -------
+        w_x : float
+            North component of the velocity of the air (where the wind blows to), m/s.
+        w_y : float
+            West component, m/s.
+        """
         return self._nwu
 
 
@@ -94,6 +147,22 @@ class ForecastWind:
 
     def true_wind_nwu(self, t_s: float, x_m: float, y_m: float) -> tuple[float, float]:
         """True wind in NWU (m/s) at simulation time ``t_s`` (s) and NWU position (m).
+
+        Parameters
+        ----------
+        t_s : float
+            Simulation time, s after ``start_time``.
+        x_m : float
+            North position, m from the NWU origin.
+        y_m : float
+            West position, m from the NWU origin.
+
+        Returns
+        -------
+        w_x : float
+            North component of the velocity of the air (where the wind blows to), m/s.
+        w_y : float
+            West component, m/s.
 
         Raises
         ------

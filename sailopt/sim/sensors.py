@@ -23,7 +23,7 @@ _BLOCK = 1024
 class Measurement:
     """What the controller sees at one instant (NWU frame, SI).
 
-    Attributes
+    Parameters
     ----------
     t_s : float
         Time, s.
@@ -79,7 +79,7 @@ class Measurement:
 class SensorNoise:
     """Standard deviations of the sensors' Gaussian noise (0 = perfect).
 
-    Attributes
+    Parameters
     ----------
     velocity_ms : float
         GPS velocity, per NWU component, m/s (paper: 0.02).
@@ -143,6 +143,12 @@ class Sensors:
             True state ``(X, Y, psi, V_long, V_lat, omega)``.
         awa_rad, aws_ms, heel_rad : float
             True apparent wind angle (rad), speed (m/s) and heel (rad).
+
+        Returns
+        -------
+        Measurement
+            The state with the noise of :attr:`noise` added (apparent wind speed and heel are
+            passed through without noise).
         """
         x, y, psi, v_long, v_lat, omega = state.tolist()
         c, s = math.cos(psi), math.sin(psi)
@@ -186,8 +192,10 @@ class FaultySensors(Sensors):
     faults : mapping of float to mapping of str to float
         Time (s) -> {:class:`Measurement` field: value}: the first measurement at or after each
         time gets those values (e.g. ``{20.0: {"vx_ms": 1e15}}``: one GPS spike at t = 20 s).
-    noise, seed
-        As :class:`Sensors`.
+    noise : SensorNoise, optional
+        Noise levels, as :class:`Sensors`; the :class:`SensorNoise` defaults when omitted.
+    seed : int, numpy.random.Generator or None
+        Seed of (or) the random generator, as :class:`Sensors`.
 
     Raises
     ------
@@ -208,7 +216,23 @@ class FaultySensors(Sensors):
         """Faults injected so far."""
 
     def measure(self, t_s: float, state: np.ndarray, awa_rad: float, aws_ms: float, heel_rad: float) -> Measurement:
-        """As :meth:`Sensors.measure`, with the faults due by ``t_s`` applied."""
+        """As :meth:`Sensors.measure`, with the faults due by ``t_s`` applied.
+
+        Parameters
+        ----------
+        t_s : float
+            Time, s.
+        state : np.ndarray, shape (6,)
+            True state ``(X, Y, psi, V_long, V_lat, omega)``.
+        awa_rad, aws_ms, heel_rad : float
+            True apparent wind angle (rad), speed (m/s) and heel (rad).
+
+        Returns
+        -------
+        Measurement
+            The noisy measurement, with the values of every fault due at or before ``t_s`` (and
+            not yet injected) in place of the measured ones.
+        """
         m = super().measure(t_s, state, awa_rad, aws_ms, heel_rad)
         while self._pending and self._pending[0][0] <= t_s:
             m = replace(m, **self._pending.pop(0)[1])

@@ -48,10 +48,10 @@ from sailopt.sim.sensors import Measurement, SensorNoise, Sensors
 from sailopt.units import wrap_pi
 
 __all__ = [
+    "TRACE_NAMES",
     "Controller",
     "HeadingHoldController",
     "Simulator",
-    "TRACE_NAMES",
     "rk4_step_function",
 ]
 
@@ -61,8 +61,27 @@ logger = logging.getLogger(__name__)
 class Controller(Protocol):
     """A controller called once per control period."""
 
+    # A Protocol is not instantiated: the (*args, **kwargs) numpydoc sees is typing's placeholder
+    # __init__, not parameters of this class.
+    # numpydoc ignore=PR01
+
     def step(self, t_s: float, measurement: Measurement) -> tuple[float, float | None]:
-        """Rudder angle (rad) and sheet angle (rad, or None for the simulator's trim law)."""
+        """Rudder angle (rad) and sheet angle (rad, or None for the simulator's trim law).
+
+        Parameters
+        ----------
+        t_s : float
+            Simulation time of the control period's start, s.
+        measurement : Measurement
+            What the sensors report at ``t_s``.
+
+        Returns
+        -------
+        delta_r : float
+            Rudder angle, rad.
+        delta_s : float or None
+            Sheet (sail) angle, rad; None lets the simulator's sail-trim law choose it.
+        """
         ...
 
 
@@ -104,7 +123,22 @@ class HeadingHoldController:
         self._t_last: float | None = None
 
     def step(self, t_s: float, measurement: Measurement) -> tuple[float, float | None]:
-        """Rudder command (rad) and the configured sheet (rad or None)."""
+        """Rudder command (rad) and the configured sheet (rad or None).
+
+        Parameters
+        ----------
+        t_s : float
+            Simulation time, s (the integral term integrates the error over it).
+        measurement : Measurement
+            The sensors' heading, yaw rate and velocity are used.
+
+        Returns
+        -------
+        delta_r : float
+            Rudder angle, rad, within ±``rudder_max_rad``.
+        delta_s : float or None
+            The configured ``sail``, rad, or None for the simulator's trim law.
+        """
         error = (measurement.psi_rad - self.heading_rad + math.pi) % (2.0 * math.pi) - math.pi
         if self._t_last is not None:
             self._integral += error * (t_s - self._t_last)
@@ -235,7 +269,7 @@ class Simulator:
         if not 0 < dt_s <= 0.05 + 1e-12:
             raise ValueError(f"dt_s must be within (0, 0.05] s (>= 20 Hz), got {dt_s}")
         ratio = control_period_s / dt_s
-        substeps = int(round(ratio))
+        substeps = round(ratio)
         if substeps < 1 or abs(ratio - substeps) > 1e-9 * max(1.0, ratio):
             raise ValueError(f"control_period_s ({control_period_s}) must be a multiple of dt_s ({dt_s})")
         self.params = params
@@ -282,7 +316,7 @@ class Simulator:
             ``wind_x, wind_y``. On
             ``control_time`` (s): the measurements ``meas_*`` the controller saw.
         """
-        n_ctrl = int(math.floor(duration_s / self.control_period_s + 1e-9))
+        n_ctrl = math.floor(duration_s / self.control_period_s + 1e-9)
         n = n_ctrl * self.substeps
         params = self.params
         rmax = math.radians(params.rudder_max_deg)

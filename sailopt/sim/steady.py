@@ -46,7 +46,7 @@ _FEAS_TOL = 1e-7
 class SteadyState:
     """Steady sailing at one true wind speed and angle (boat on a straight course).
 
-    Attributes
+    Parameters
     ----------
     tws_ms : float
         True wind speed, m/s.
@@ -88,7 +88,13 @@ class SteadyState:
     aws_ms: float
 
     def to_dict(self) -> dict[str, float | bool]:
-        """All fields as a plain dict."""
+        """All fields as a plain dict.
+
+        Returns
+        -------
+        dict of str to float or bool
+            Field name → value, units as the fields.
+        """
         return asdict(self)
 
 

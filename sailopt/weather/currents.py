@@ -70,7 +70,7 @@ _NETCDF_MAGIC = (b"CDF\x01", b"CDF\x02", b"CDF\x05", b"\x89HDF")
 class CurrentSample:
     """Current sampled at query points (all arrays share the broadcast shape of the query).
 
-    Attributes
+    Parameters
     ----------
     u, v : np.ndarray
         Eastward and northward components, m/s (NaN outside the domain or at gaps with ``mask=True``).
@@ -97,7 +97,7 @@ class CurrentField:
     Build with :meth:`from_arrays` or :func:`open_currents`; the constructor only validates (the
     axis rules are :class:`~sailopt.weather.windfield.WindField`'s).
 
-    Attributes
+    Parameters
     ----------
     lat, lon : np.ndarray
         Degrees, ascending, regular; ``lon`` continuous with ``lon[0]`` in [0, 360).
@@ -184,7 +184,13 @@ class CurrentField:
         return self._grid.resolution_deg
 
     def max_speed_ms(self) -> float:
-        """Largest current speed on the grid over all steps, NaN cells ignored, m/s."""
+        """Largest current speed on the grid over all steps, NaN cells ignored, m/s.
+
+        Returns
+        -------
+        float
+            The largest ``hypot(u, v)`` over the grid and time steps, m/s.
+        """
         return self._grid.max_speed_ms()
 
     def _domain_text(self) -> str:
@@ -204,7 +210,22 @@ class CurrentField:
         return t_s
 
     def contains(self, time: Any, lat: ArrayLike, lon: ArrayLike, *, hold: bool | None = None) -> np.ndarray:
-        """Boolean mask of query points inside the grid and time span (NaN cells count as inside)."""
+        """Boolean mask of query points inside the grid and time span (NaN cells count as inside).
+
+        Parameters
+        ----------
+        time : np.datetime64, array of them, or float
+            Valid time(s); floats are seconds since 1970-01-01T00:00Z.
+        lat, lon : array_like
+            Degrees; longitudes in any convention. ``time``, ``lat`` and ``lon`` broadcast together.
+        hold : bool, optional
+            Times outside the span count as inside (nearest time step; default: the field's ``hold``).
+
+        Returns
+        -------
+        numpy.ndarray of bool
+            True where the point is inside, in the broadcast shape of the query.
+        """
         return self._grid.contains(self._query_time(time, hold), lat, lon)
 
     def sample(
@@ -229,6 +250,7 @@ class CurrentField:
         Returns
         -------
         CurrentSample
+            Components, speed, direction and the inside mask at the query points.
 
         Raises
         ------

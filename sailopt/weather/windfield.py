@@ -41,7 +41,7 @@ _SPACING_TOL = 1e-3
 class WindSample:
     """Wind sampled at query points (all arrays share the broadcast shape of the query).
 
-    Attributes
+    Parameters
     ----------
     u, v : np.ndarray
         Eastward and northward components, m/s (NaN outside the domain with ``mask=True``).
@@ -123,7 +123,7 @@ class WindField:
     Build with :meth:`from_arrays` (which normalises axes) or :func:`sailopt.weather.open_forecast`;
     the constructor only validates.
 
-    Attributes
+    Parameters
     ----------
     lat : np.ndarray
         Latitudes, degrees, strictly ascending, regular.
@@ -268,9 +268,9 @@ class WindField:
         """
         if resolution_deg <= 0:
             raise ValueError(f"resolution_deg must be positive, got {resolution_deg}")
-        n_lat = int(round((lat_range[1] - lat_range[0]) / resolution_deg)) + 1
+        n_lat = round((lat_range[1] - lat_range[0]) / resolution_deg) + 1
         lon_span = lon_range[1] - lon_range[0]
-        n_lon = int(round(lon_span / resolution_deg))
+        n_lon = round(lon_span / resolution_deg)
         if lon_span < 360.0:
             n_lon += 1
         lat = lat_range[0] + resolution_deg * np.arange(n_lat)
@@ -323,7 +323,13 @@ class WindField:
         return int(self.time.size)
 
     def max_speed_ms(self) -> float:
-        """Largest wind speed on the grid over all steps, m/s."""
+        """Largest wind speed on the grid over all steps, m/s.
+
+        Returns
+        -------
+        float
+            The largest ``hypot(u, v)`` over the grid and time steps (NaN cells ignored), m/s.
+        """
         return float(np.nanmax(np.hypot(self.u, self.v)))
 
     def _domain_text(self) -> str:
@@ -375,7 +381,20 @@ class WindField:
                 "t": t_s, "lat": lat_q, "lon": lon_q}
 
     def contains(self, time: Any, lat: ArrayLike, lon: ArrayLike) -> np.ndarray:
-        """Boolean mask of query points inside the grid and the forecast span (same rules as :meth:`sample`)."""
+        """Boolean mask of query points inside the grid and the forecast span (same rules as :meth:`sample`).
+
+        Parameters
+        ----------
+        time : np.datetime64, array of them, or float
+            Valid time(s); floats are seconds since 1970-01-01T00:00Z.
+        lat, lon : array_like
+            Degrees; longitudes in any convention. ``time``, ``lat`` and ``lon`` broadcast together.
+
+        Returns
+        -------
+        numpy.ndarray of bool
+            True where the point is inside, in the broadcast shape of the query.
+        """
         return self._locate(time, lat, lon)["inside"]
 
     def sample(self, time: Any, lat: ArrayLike, lon: ArrayLike, *, mask: bool = False) -> WindSample:
@@ -394,6 +413,7 @@ class WindField:
         Returns
         -------
         WindSample
+            Components, true wind speed and direction, and the inside mask at the query points.
 
         Raises
         ------
@@ -405,7 +425,7 @@ class WindField:
         if not mask and not np.all(inside):
             first = int(np.flatnonzero(~inside.reshape(-1))[0])
             t_s, lat_q, lon_q = (loc[key].reshape(-1)[first] for key in ("t", "lat", "lon"))
-            when = np.datetime64(int(round(t_s * 1e9)), "ns") if np.isfinite(t_s) else "NaN"
+            when = np.datetime64(round(t_s * 1e9), "ns") if np.isfinite(t_s) else "NaN"
             raise OutOfDomainError(
                 f"point #{first} (time {when}, lat {lat_q:g}, lon {lon_q:g}) is outside the forecast "
                 f"domain ({self._domain_text()})"
@@ -440,6 +460,12 @@ class WindField:
 
         Metadata go to attributes (``run_time`` as ISO text, absent when unknown); the result can be
         written to netCDF and read back with :func:`sailopt.weather.open_forecast`.
+
+        Returns
+        -------
+        xarray.Dataset
+            ``u10`` and ``v10`` (m s-1), shape ``(time, latitude, longitude)``, coordinates in
+            degrees, and the metadata as attributes.
         """
         attrs: dict[str, Any] = {
             "centre": self.centre,

@@ -46,7 +46,7 @@ raises :class:`ClusterLostError`, whose ``partial`` is the :class:`SweepResult` 
 finished, the lost ones marked ``not run: ...`` in ``error``.
 
 :mod:`dask` and :mod:`distributed` are imported inside the functions that need them, so
-``import sailopt.sweep`` stays light.
+``import sailopt.routing.sweep`` stays light.
 """
 
 from __future__ import annotations
@@ -68,15 +68,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from sailopt.errors import NoRouteError, OutOfDomainError, SailoptError, WeatherDataError
-from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_NODES, DEFAULT_TACK_TIME_S
+from sailopt.errors import NoRouteError, SailoptError, WeatherDataError
+from sailopt.routing.options import RoutingOptions, routing_options
 from sailopt.timeutil import format_utc, parse_utc
 
 if TYPE_CHECKING:
     from distributed import Client, Future
 
     from sailopt.boat import Polar
-    from sailopt.routing.obstacles import Obstacles
     from sailopt.routing.passage import CoarseRoadmap
     from sailopt.routing.roadmap import RoadmapStats
     from sailopt.weather import WindField
@@ -131,10 +130,13 @@ class SweepError(SailoptError, ValueError):
 class ClusterLostError(SailoptError, RuntimeError):
     """The cluster lost its workers before every run finished.
 
-    Attributes
+    Parameters
     ----------
+    message : str
+        What was lost.
     partial : SweepResult
-        The runs that finished; those that did not have ``error`` ``"not run: ..."``.
+        The runs that finished (kept as the attribute ``partial``); those that did not have
+        ``error`` ``"not run: ..."``.
     """
 
     def __init__(self, message: str, partial: SweepResult) -> None:
@@ -251,13 +253,8 @@ class _Shared:
 
     coarse: CoarseRoadmap
     points: tuple[tuple[float, float], ...]
-    seed: int
     polar: Polar
-    tack_time_s: float
-    gybe_time_s: float
-    refine: bool
-    obstacles: Obstacles | None
-    land_margin_m: float
+    options: RoutingOptions
     grid_lat: np.ndarray
     grid_lon: np.ndarray
 
@@ -284,16 +281,6 @@ def _open_cached(paths: tuple[str, ...], stamp: tuple[tuple[int, int] | None, ..
     return open_forecast(list(paths))
 
 
-def _check_departure(wind: WindField, start_s: float) -> None:
-    """The departure rule of :func:`~sailopt.routing.planner.plan_route`: inside [first, last)."""
-    first, last = (float(t) for t in wind.time[[0, -1]].astype("datetime64[ns]").astype(np.int64) / 1e9)
-    if not first <= start_s < last:
-        raise OutOfDomainError(
-            f"departure {format_utc(np.datetime64(int(start_s), 's'))} is outside the forecast "
-            f"({format_utc(wind.time[0])} .. {format_utc(wind.time[-1])})"
-        )
-
-
 def _route_run(shared: _Shared, paths: tuple[str, ...], start_s: float) -> dict[str, Any]:
     """One run, on a worker: open (or reuse) the member, check it, route it from the shared coarse roadmap.
 
@@ -305,8 +292,9 @@ def _route_run(shared: _Shared, paths: tuple[str, ...], start_s: float) -> dict[
     which ``plan_route`` widens its region, :data:`~sailopt.routing.passage.WIDENING_REASONS`).
     """
     from sailopt.routing.passage import WIDENING_REASONS, corridor_stages
-    from sailopt.routing.planner import refine_graph_route
+    from sailopt.routing.planner import departure_seconds, refine_graph_route
 
+    options = shared.options
     try:
         wind = _open_cached(paths, _stamp(paths))
         same = (wind.lat.shape == shared.grid_lat.shape and wind.lon.shape == shared.grid_lon.shape
@@ -319,14 +307,11 @@ def _route_run(shared: _Shared, paths: tuple[str, ...], start_s: float) -> dict[
                 f"({shared.grid_lat.size}x{shared.grid_lon.size}, lat {shared.grid_lat[0]:g}..{shared.grid_lat[-1]:g}, "
                 f"lon {shared.grid_lon[0]:g}..{shared.grid_lon[-1]:g})"
             )
-        _check_departure(wind, start_s)
-        graph_route = corridor_stages(shared.coarse, wind, shared.polar, shared.points, start_s, seed=shared.seed,
-                                      obstacles=shared.obstacles, land_margin_m=shared.land_margin_m,
-                                      tack_time_s=shared.tack_time_s, gybe_time_s=shared.gybe_time_s).route
-        route = graph_route if not shared.refine else refine_graph_route(
-            graph_route, wind, shared.polar, shared.obstacles, shared.land_margin_m,
-            shared.tack_time_s, shared.gybe_time_s,
-        ).route
+        departure_seconds(wind, start_s)
+        graph_route = corridor_stages(shared.coarse, wind, shared.polar, shared.points, start_s, seed=options.seed,
+                                      obstacles=options.obstacles, land_margin_m=options.land_margin_m,
+                                      tack_time_s=options.tack_time_s, gybe_time_s=options.gybe_time_s).route
+        route = refine_graph_route(graph_route, wind, shared.polar, options).route if options.refine else graph_route
     except NoRouteError as exc:
         return {"error": str(exc), "widen": getattr(exc, "reason", None) in WIDENING_REASONS}
     except SailoptError as exc:
@@ -381,7 +366,7 @@ class BestDeparture:
 class SweepResult:
     """All runs of a sweep, the ETA statistics per departure and the best departure.
 
-    Attributes
+    Parameters
     ----------
     runs : pandas.DataFrame
         One row per (departure, member), sorted by departure then member order, with columns
@@ -400,6 +385,9 @@ class SweepResult:
         starting, the cluster and all runs) and ``"total"``, s.
     workers : int
         Dask workers when the runs were submitted.
+
+    Attributes
+    ----------
     best : BestDeparture or None
         Derived: see :meth:`by_departure`; None when no departure routed.
     """
@@ -459,6 +447,11 @@ class SweepResult:
         Each run has ``depart``, ``member``, ``duration_s``, ``arrive``, ``distance_m``,
         ``tacks``, ``gybes``, ``graph_duration_s`` and ``error``; times are ISO 8601 UTC, missing
         values None.
+
+        Returns
+        -------
+        dict
+            The JSON-ready sweep.
         """
         runs = []
         for row in self.runs.itertuples(index=False):
@@ -489,6 +482,16 @@ class SweepResult:
         The netCDF file holds ``duration_s``, ``arrive``, ``distance_m``, ``tacks``, ``gybes``,
         ``graph_duration_s`` and ``error`` (empty string when the run routed) on the dimensions ``depart`` and
         ``member``.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Output file, ``.csv`` or ``.nc``.
+
+        Returns
+        -------
+        pathlib.Path
+            The written file.
 
         Raises
         ------
@@ -679,18 +682,13 @@ def run_sweep(
     depart_to: Any,
     every: Any,
     members: Sequence[PathArg] = (),
-    nodes: int = DEFAULT_NODES,
-    seed: int = 0,
-    obstacles: Obstacles | None = None,
-    land_margin_m: float = 0.0,
-    tack_time_s: float = DEFAULT_TACK_TIME_S,
-    gybe_time_s: float = DEFAULT_GYBE_TIME_S,
-    refine: bool = True,
+    options: RoutingOptions | None = None,
     scheduler: str | None = None,
     workers: int | None = None,
     client: Client | None = None,
     retries: int = 2,
     progress: Callable[[int, int], None] | None = None,
+    **settings: Any,
 ) -> SweepResult:
     """Route every departure of a window through every forecast member, in parallel on Dask.
 
@@ -710,10 +708,8 @@ def run_sweep(
     members : sequence of paths
         Further ensemble members, one forecast (a file or a directory) each, on the forecast's
         grid; a member that is the forecast itself is skipped.
-    nodes, seed, obstacles, land_margin_m, tack_time_s, gybe_time_s, refine
-        As for :func:`~sailopt.routing.planner.plan_route` (node count, sampler seed,
-        obstacles, land margin in m, time lost per tack and per gybe in s, continuous
-        refinement of each graph route).
+    options : RoutingOptions, optional
+        As for :func:`~sailopt.routing.planner.plan_route`: every run is routed with them.
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:port``); default a new LocalCluster
         of worker processes (one thread each) on 127.0.0.1, closed at the end.
@@ -729,10 +725,13 @@ def run_sweep(
         counted here: Dask runs its tasks again elsewhere).
     progress : callable, optional
         ``progress(done, total)`` on the client as runs complete.
+    **settings
+        Fields of :class:`~sailopt.routing.options.RoutingOptions` overriding those of ``options``.
 
     Returns
     -------
     SweepResult
+        The table of runs, the ETA statistics per departure and the best departure.
 
     Raises
     ------
@@ -749,9 +748,11 @@ def run_sweep(
         From the roadmap build: a route point on land or outside the grid, a point without edges.
     """
     from sailopt.routing.passage import DETOURS, coarse_roadmap
+    from sailopt.routing.planner import departure_seconds
     from sailopt.weather import open_forecast
 
     t_begin = _time.perf_counter()
+    options = routing_options(options, settings)
     if scheduler is not None and client is not None:
         raise SweepError("give a scheduler address or a client, not both")
     if workers is not None and workers < 1:
@@ -772,16 +773,14 @@ def run_sweep(
 
     wind = open_forecast(list(base_paths))
     for moment in (departs[0], departs[-1]):
-        _check_departure(wind, float(moment.astype(np.int64)))
+        departure_seconds(wind, moment)
 
     def shared_roadmap(wind: WindField, detour: float) -> tuple[_Shared, RoadmapStats, float]:
         t0 = _time.perf_counter()
-        coarse = coarse_roadmap(wind, points, nodes=nodes, detour=detour, seed=seed, obstacles=obstacles,
-                                land_margin_m=land_margin_m, time=departs[0])
+        coarse = coarse_roadmap(wind, points, nodes=options.nodes, detour=detour, seed=options.seed,
+                                obstacles=options.obstacles, land_margin_m=options.land_margin_m, time=departs[0])
         shared = _Shared(
-            coarse=coarse, points=tuple((float(a), float(b)) for a, b in points), seed=int(seed),
-            polar=polar, tack_time_s=float(tack_time_s), gybe_time_s=float(gybe_time_s),
-            refine=bool(refine), obstacles=obstacles, land_margin_m=float(land_margin_m),
+            coarse=coarse, points=tuple((float(a), float(b)) for a, b in points), polar=polar, options=options,
             grid_lat=np.asarray(wind.lat), grid_lon=np.asarray(wind.lon),
         )
         return shared, coarse.roadmap.stats, _time.perf_counter() - t0
@@ -851,69 +850,3 @@ def _path_tuple(paths: PathArg | Sequence[PathArg]) -> tuple[str, ...]:
     if not items:
         raise SweepError("a forecast needs at least one file")
     return tuple(os.path.abspath(os.path.expanduser(p)) for p in items)
-
-
-# ----------------------------------------------------------------------------- figure
-
-
-def plot_sweep(result: SweepResult, path: PathArg, *, title: str | None = None) -> Path:
-    """Draw ETA and passage time against departure time and save it atomically.
-
-    Top panel: estimated arrival (median across members, with the minimum–maximum band);
-    bottom panel: passage time, hours, likewise. The best departure is starred, departures where
-    no member routed are left out.
-
-    Parameters
-    ----------
-    result : SweepResult
-        The sweep.
-    path : str or os.PathLike
-        Output image; the extension (``.png``, ``.svg``, ``.pdf``) selects the format.
-    title : str, optional
-        Figure title (default: the best departure).
-
-    Returns
-    -------
-    pathlib.Path
-        The written file.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from sailopt.fileio import atomic_path
-
-    table = result.by_departure()
-    table = table[table["routed"] > 0]
-    depart = table.index.to_numpy(dtype="datetime64[s]")
-    fig = Figure(figsize=(8.0, 6.0), dpi=120)
-    FigureCanvasAgg(fig)
-    ax_eta, ax_dur = fig.subplots(2, 1, sharex=True)
-    several = bool((table["routed"] > 1).any())
-    best = result.best
-    panels = (
-        (ax_eta, "ETA (UTC)", lambda d, s: d + np.round(s).astype("timedelta64[s]")),
-        (ax_dur, "passage time (h)", lambda d, s: s / 3600.0),
-    )
-    for ax, label, to_y in panels:
-        if several:
-            ax.fill_between(depart, to_y(depart, table["min_s"].to_numpy()), to_y(depart, table["max_s"].to_numpy()),
-                            color="tab:blue", alpha=0.2, label="min–max across members")
-        ax.plot(depart, to_y(depart, table["median_s"].to_numpy()), "o-", color="tab:blue", ms=3,
-                label="median across members" if several else "passage")
-        if best is not None:
-            k = table.index.get_loc(pd.Timestamp(best.depart))
-            at = slice(k, k + 1)
-            ax.plot(depart[at], to_y(depart[at], table["median_s"].to_numpy()[at]), "*", color="tab:red", ms=14,
-                    label="best departure")
-        ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3)
-    ax_dur.set_xlabel("departure (UTC)")
-    ax_eta.legend(loc="best", fontsize=8)
-    fig.autofmt_xdate()
-    best_text = (f"best departure {format_utc(result.best.depart)}: {result.best.duration_s / 3600:.1f} h "
-                 f"(median of {result.best.members})" if result.best is not None else "no departure routed")
-    ax_eta.set_title(title if title is not None else best_text, fontsize=10)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=Path(path).suffix.lstrip(".").lower() or "png")
-    return Path(path)

@@ -1,47 +1,41 @@
-"""Time-series plots of a simulation result (:meth:`sailopt.sim.Simulator.run`).
-
-matplotlib is imported inside the functions with the Agg backend; files are written to a
-temporary file next to the target and renamed over it, so a failure leaves no partial file.
-"""
+"""Time series of a simulation (:meth:`sailopt.sim.Simulator.run`): track, heading and course, speed,
+leeway and heel, rudder and sail, apparent wind."""
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 import xarray as xr
+from matplotlib.figure import Figure, SubFigure
 
-from sailopt.fileio import atomic_path
+from sailopt.plotting._figure import finish, target_figure
 
 __all__ = ["plot_simulation"]
 
 
-def plot_simulation(ds: xr.Dataset, path: str | os.PathLike, title: str = "") -> Path:
-    """Write a PNG with the track, heading/course, speed, leeway/heel and inputs of a run.
+def plot_simulation(ds: xr.Dataset, *, title: str = "", fig: Figure | SubFigure | None = None) -> Figure:
+    """Draw six panels (2 x 3) of a simulation run.
+
+    Panels: the track (east/north, m); heading ψ and course (deg, NWU, counter-clockwise from
+    north); true and measured speed (m/s); leeway and heel (deg); rudder, boom and sheet (deg);
+    apparent wind angle (deg) with its speed on a second axis (m/s); times in s.
 
     Parameters
     ----------
     ds : xarray.Dataset
         Result of :meth:`sailopt.sim.Simulator.run`.
-    path : str or os.PathLike
-        Destination PNG.
     title : str
-        Figure title.
+        Figure title (none when empty).
+    fig : matplotlib.figure.Figure or SubFigure, optional
+        Empty figure to draw the panels into; default a new 15 x 8 in figure, 100 dpi.
 
     Returns
     -------
-    pathlib.Path
-        ``path``.
+    matplotlib.figure.Figure
+        The figure (six axes plus the twin axis of the apparent wind speed).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
+    fig = target_figure(fig, (15.0, 8.0), 100)
     t = ds["time"].values
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8))
+    axes = fig.subplots(2, 3)
     ax = axes[0, 0]
     ax.plot(-ds["y"].values, ds["x"].values)  # east, north
     ax.set_xlabel("east (m)")
@@ -82,10 +76,4 @@ def plot_simulation(ds: xr.Dataset, path: str | os.PathLike, title: str = "") ->
         ax.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=100, format="png")
-    finally:
-        plt.close(fig)
-    return path
+    return finish(fig)

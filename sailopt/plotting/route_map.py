@@ -1,26 +1,26 @@
-"""Route map figure (after the paper's Fig. 3): roadmap, coastline, wind at departure, route by boat speed.
+"""Route map (after the paper's Fig. 3): roadmap, coastline, wind at departure, route coloured by boat speed.
 
-Nothing in the core imports this module. Figures are drawn on the Agg canvas directly
-(``matplotlib.figure.Figure`` + ``FigureCanvasAgg``), without pyplot's global state.
+Longitudes are drawn in [-180, 180] (the axes' data coordinates are ordinary longitudes, whatever
+convention the forecast stores), except on a map spanning the antimeridian, which is drawn in
+[0, 360) so that it stays continuous; the tick labels follow the same rule.
 """
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import FuncFormatter
 
-from sailopt.fileio import atomic_path
+from sailopt.plotting._figure import check_axes, new_figure, root_figure
 from sailopt.routing.route import Route
 from sailopt.timeutil import format_utc
-from sailopt.units import KNOT_MS, wrap_180
+from sailopt.units import KNOT_MS, wrap_180, wrap_360
+
+__all__ = ["plot_route_map"]
 
 MAX_GRAPH_EDGES = 20_000
 """Largest number of roadmap edges drawn; larger roadmaps are randomly subsampled."""
@@ -34,40 +34,46 @@ MAX_ARROWS = 18
 
 def plot_route_map(
     route: Route,
-    path: str | os.PathLike,
     *,
     wind: Any = None,
     graph: Any = None,
     coastline: bool = True,
     title: str | None = None,
-) -> Path:
-    """Draw the route on a lat/lon map and save it (format from the file extension, atomically).
+    ax: Any = None,
+) -> Figure:
+    """Draw the route on a latitude/longitude map.
 
     Parameters
     ----------
     route : Route
         The route; drawn coloured by boat speed (knots, with a colour bar), with start, via
         points, goal, tacks (x) and gybes (o) marked.
-    path : str or os.PathLike
-        Output image file (``.png``, ``.pdf``, ``.svg``, ...).
     wind : sailopt.weather.WindField, optional
-        Forecast; its wind at the departure time is drawn as arrows pointing downwind.
+        Forecast; its wind at the departure time is drawn as arrows pointing downwind (knots,
+        with a 10 kn key).
     graph : sailopt.routing.graph.Graph, optional
-        Roadmap; its edges are drawn as thin grey lines (at most ``MAX_GRAPH_EDGES``).
+        Roadmap; its edges are drawn as thin grey lines (at most :data:`MAX_GRAPH_EDGES`).
     coastline : bool
         Draw land from the ``global_land_mask`` package (contour of ``globe.is_land``).
     title : str, optional
-        Figure title (default: duration and departure).
+        Axes title (default: duration, distance, tacks, gybes and departure).
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into (its limits, aspect and labels are set; a colour bar is added beside
+        it); default a new 8 x 7 in figure, 120 dpi.
 
     Returns
     -------
-    pathlib.Path
-        The written file.
+    matplotlib.figure.Figure
+        The figure holding the axes.
     """
     lat_min, lat_max, lon_min, lon_max = _extent(route, graph)
-    fig = Figure(figsize=(8.0, 7.0), dpi=120)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    shift = _lon_shift(lon_min, lon_max)
+    lon_min, lon_max = lon_min + shift, lon_max + shift
+    own = ax is None
+    if own:
+        ax = new_figure((8.0, 7.0), 120).add_subplot(1, 1, 1)
+    else:
+        check_axes(ax)
     ax.set_xlim(lon_min, lon_max)
     ax.set_ylim(lat_min, lat_max)
     # equal-area look: one degree of longitude is cos(latitude) as long as one of latitude
@@ -78,19 +84,18 @@ def plot_route_map(
     if coastline:
         _draw_land(ax, lat_min, lat_max, lon_min, lon_max)
     if graph is not None:
-        _draw_graph(ax, graph)
+        _draw_graph(ax, graph, shift)
     if wind is not None:
-        _draw_wind(ax, wind, route.depart, lat_min, lat_max, lon_min, lon_max)
-    _draw_route(fig, ax, route)
+        _draw_wind(ax, wind, route.depart, shift, lat_min, lat_max, lon_min, lon_max)
+    _draw_route(ax, route, shift)
     ax.set_title(title if title is not None else (
         f"{route.duration_s / 3600:.1f} h, {route.distance_m / 1852:.1f} nm, {route.tacks} tacks, "
         f"{route.gybes} gybes; departure {format_utc(route.depart)}"
     ), fontsize=10)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        # bbox_inches="tight" grows the canvas to every artist (the wind key, the legend)
-        fig.savefig(tmp, format=Path(path).suffix.lstrip(".").lower() or "png", bbox_inches="tight", pad_inches=0.1)
-    return Path(path)
+    fig = root_figure(ax.figure)
+    if own:
+        fig.tight_layout()
+    return fig
 
 
 def _extent(route: Route, graph: Any) -> tuple[float, float, float, float]:
@@ -104,6 +109,15 @@ def _extent(route: Route, graph: Any) -> tuple[float, float, float, float]:
     pad_lon = max(0.05 * float(np.ptp(lon)), 0.02)
     return (max(float(lat.min()) - pad_lat, -90.0), min(float(lat.max()) + pad_lat, 90.0),
             float(lon.min()) - pad_lon, float(lon.max()) + pad_lon)
+
+
+def _lon_shift(lon_min: float, lon_max: float) -> float:
+    """Multiple of 360° that moves the map into [-180, 180], or into [0, 360) across the antimeridian."""
+    mid = 0.5 * (lon_min + lon_max)
+    shift = float(wrap_180(mid)) - mid
+    if lon_min + shift < -180.0 or lon_max + shift > 180.0:
+        shift = float(wrap_360(mid)) - mid
+    return float(360.0 * round(shift / 360.0))
 
 
 def _lon_formatter(lon_min: float, lon_max: float):
@@ -134,23 +148,24 @@ def _draw_land(ax: Any, lat_min: float, lat_max: float, lon_min: float, lon_max:
     ax.contour(lon, lat, land, levels=[0.5], colors=["#7a6a4f"], linewidths=0.8, zorder=1)
 
 
-def _draw_graph(ax: Any, graph: Any) -> None:
+def _draw_graph(ax: Any, graph: Any, shift: float) -> None:
     src = graph.src()
     dst = np.asarray(graph.dst)
     once = np.flatnonzero(src < dst)
     if once.size > MAX_GRAPH_EDGES:
         once = np.sort(np.random.default_rng(0).choice(once, MAX_GRAPH_EDGES, replace=False))
-    lat, lon = np.asarray(graph.lat), np.asarray(graph.lon)
+    lat, lon = np.asarray(graph.lat), np.asarray(graph.lon) + shift
     segments = np.stack([np.c_[lon[src[once]], lat[src[once]]], np.c_[lon[dst[once]], lat[dst[once]]]], axis=1)
     ax.add_collection(LineCollection(segments, colors="0.7", linewidths=0.3, alpha=0.6, zorder=2))
     ax.plot(lon, lat, ".", color="0.5", markersize=1.0, zorder=2)
 
 
-def _draw_wind(ax: Any, wind: Any, when: np.datetime64, lat_min, lat_max, lon_min, lon_max) -> None:
+def _draw_wind(ax: Any, wind: Any, when: np.datetime64, shift: float, lat_min, lat_max, lon_min, lon_max) -> None:
     lat = np.linspace(lat_min, lat_max, MAX_ARROWS)
     lon = np.linspace(lon_min, lon_max, MAX_ARROWS)
     glon, glat = np.meshgrid(lon, lat)
-    sample = wind.sample(np.datetime64(when, "s"), glat, glon, mask=True)
+    # sampled in the route's own longitudes (the forecast's convention), drawn shifted
+    sample = wind.sample(np.datetime64(when, "s"), glat, glon - shift, mask=True)
     if not np.any(sample.inside):
         return
     q = ax.quiver(glon, glat, sample.u / KNOT_MS, sample.v / KNOT_MS, color="tab:blue", alpha=0.6,
@@ -162,22 +177,24 @@ def _draw_wind(ax: Any, wind: Any, when: np.datetime64, lat_min, lat_max, lon_mi
                            edgecolor="0.6", linewidth=0.5, alpha=0.85, zorder=7.5))
 
 
-def _draw_route(fig: Any, ax: Any, route: Route) -> None:
-    points = np.c_[route.lon, route.lat]
+def _draw_route(ax: Any, route: Route, shift: float) -> None:
+    lon = route.lon + shift
+    points = np.c_[lon, route.lat]
     segments = np.stack([points[:-1], points[1:]], axis=1)
     speed_kn = route.speed_ms[:-1] / KNOT_MS
     lines = LineCollection(segments, cmap="viridis", linewidths=2.5, zorder=5)
     lines.set_array(speed_kn)
     ax.add_collection(lines)
-    fig.colorbar(lines, ax=ax, shrink=0.8, label="boat speed (kn)")
-    ax.plot(route.lon[0], route.lat[0], "o", color="tab:green", markersize=8, zorder=6, label="start")
-    ax.plot(route.lon[-1], route.lat[-1], "*", color="tab:red", markersize=12, zorder=6, label="goal")
+    ax.figure.colorbar(lines, ax=ax, shrink=0.8, label="boat speed (kn)")
+    ax.plot(lon[0], route.lat[0], "o", color="tab:green", markersize=8, zorder=6, label="start")
+    ax.plot(lon[-1], route.lat[-1], "*", color="tab:red", markersize=12, zorder=6, label="goal")
     if route.via_index:
         via = list(route.via_index)
-        ax.plot(route.lon[via], route.lat[via], "s", color="tab:orange", markersize=7, zorder=6, label="via")
+        ax.plot(lon[via], route.lat[via], "s", color="tab:orange", markersize=7, zorder=6, label="via")
     for kind, marker in (("tack", "x"), ("gybe", "o")):
         at = np.flatnonzero(route.manoeuvres == kind)
         if at.size:
-            ax.plot(route.lon[at], route.lat[at], marker, color="k", markersize=5, zorder=7,
+            ax.plot(lon[at], route.lat[at], marker, color="k", markersize=5, zorder=7,
                     markerfacecolor="none", label=f"{kind} ({at.size})")
     ax.legend(loc="lower right", fontsize=8)
+

@@ -9,7 +9,6 @@ controller's rudder is more agitated than the switching one's during the first 5
 from __future__ import annotations
 
 import csv
-import dataclasses
 import io
 import itertools
 import json
@@ -23,33 +22,33 @@ import numpy as np
 import pytest
 
 from sailopt.boat import robotic_sailboat_polar
-from sailopt.control import (
-    CSV_LOG_COLUMNS,
-    CompiledController,
-    SymbolicController,
-    export_controller,
-)
-from sailopt.dynamics import BoatParams
-from sailopt.frames import apparent_wind_body, compass_to_yaw, wind_to_nwu
-from sailopt.local.potential_field import LocalPlannerParams, PotentialFieldPlanner
-from sailopt.pipeline import (
+from sailopt.closed_loop import (
+    CLOSED_LOOP_PLANNER_PARAMS,
     JSON_INF_VCRIT,
     LOG_EXTRA_COLUMNS,
-    PIPELINE_GAINS,
-    PIPELINE_LOCAL_PARAMS,
-    GuidedController,
-    PipelineError,
-    plot_scenario,
-    run_mission,
     SWITCHING_VCRIT_FRACTION,
+    ClosedLoopError,
+    GuidedController,
+    run_mission,
     run_scenario,
     sailed_polar_speed_ms,
     true_wind_estimate,
 )
+from sailopt.control import (
+    CSV_LOG_COLUMNS,
+    CompiledController,
+    ControllerGains,
+    SymbolicController,
+    export_controller,
+)
+from sailopt.dynamics import BoatParams
+from sailopt.errors import SailoptError
+from sailopt.frames import apparent_wind_body, compass_to_yaw, wind_to_nwu
+from sailopt.local.potential_field import LocalPlannerParams, PotentialFieldPlanner
 from sailopt.sim import HeadingHoldController, Simulator, UniformWind
 from sailopt.sim.sensors import Measurement
-from sailopt.units import ms_to_kn, wrap_pi
 from sailopt.sim.steady import steady_state
+from sailopt.units import ms_to_kn, wrap_pi
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / "weather_samples" / "gfs-synthetic-biscay-0p25.grb2"
@@ -90,18 +89,19 @@ def test_true_wind_estimate_inverts_the_apparent_wind():
 
 def test_guided_controller_needs_the_compiled_controller():
     planner = PotentialFieldPlanner(robotic_sailboat_polar(), LocalPlannerParams(), [(100.0, 0.0)])
-    with pytest.raises(PipelineError, match="CompiledController"):
+    with pytest.raises(ClosedLoopError, match="CompiledController"):
         GuidedController(planner, SymbolicController())
-    with pytest.raises(PipelineError):
+    with pytest.raises(ClosedLoopError):
         GuidedController(planner, CompiledController(), planner_period_s=0.0)
 
 
 def test_invalid_scenario_arguments():
-    with pytest.raises(PipelineError, match="unknown scenario"):
+    assert issubclass(ClosedLoopError, SailoptError) and issubclass(ClosedLoopError, ValueError)
+    with pytest.raises(ClosedLoopError, match="unknown scenario"):
         run_scenario("fig8")
-    with pytest.raises(PipelineError, match="switching"):
+    with pytest.raises(ClosedLoopError, match="switching"):
         run_scenario("fig6", ["switching"])
-    with pytest.raises(PipelineError):
+    with pytest.raises(ClosedLoopError):
         run_scenario("fig6", distance_m=-1.0)
 
 
@@ -247,8 +247,10 @@ def test_log_replayed_by_the_exported_c_demo(tmp_path):
 
 
 def test_plot_scenario(tmp_path):
+    from sailopt.plotting import plot_scenario, save_figure
+
     r = run_scenario("fig7", max_duration_s=20.0)
-    path = plot_scenario(r, tmp_path / "fig7.png")
+    path = save_figure(plot_scenario(r), tmp_path / "fig7.png")
     assert path.stat().st_size > 10_000
 
 
@@ -308,17 +310,17 @@ def test_mission_files(mission):
     assert files["plot"].stat().st_size > 10_000 and files["route_map"].stat().st_size > 10_000
 
 
-# ---------------------------------------------------------------- beating through the pipeline
+# ---------------------------------------------------------------- beating through the closed loop
 
 
 def _guided(waypoint, vcrit_ms=0.7):
-    gains = dataclasses.replace(PIPELINE_GAINS, j33=P.j33, sigma_r=P.sigma_r, dt=0.1, v_crit=vcrit_ms)
-    planner = PotentialFieldPlanner(robotic_sailboat_polar(), PIPELINE_LOCAL_PARAMS, [waypoint])
+    gains = ControllerGains(j33=P.j33, sigma_r=P.sigma_r, dt=0.1, v_crit=vcrit_ms)
+    planner = PotentialFieldPlanner(robotic_sailboat_polar(), CLOSED_LOOP_PLANNER_PARAMS, [waypoint])
     return GuidedController(planner, CompiledController(gains), vane_x_m=P.mast_x_m)
 
 
 @pytest.mark.parametrize("tws", [3.0, 4.0, 6.0])
-def test_pipeline_tacks_through_the_wind(tws):
+def test_guided_controller_tacks_through_the_wind(tws):
     """Close hauled on starboard (TWA +50°), waypoint on the port-tack bearing: the planner switches
     gamma_r across the wind and the compiled controller tacks in <= 20 s without losing way."""
     s = steady_state(P, tws, 50.0)
@@ -336,7 +338,7 @@ def test_pipeline_tacks_through_the_wind(tws):
 
 
 @pytest.mark.parametrize(("tws", "distance_m"), [(3.0, 1000.0), (4.0, 1500.0), (6.0, 1500.0)])
-def test_pipeline_beats_to_a_waypoint_dead_upwind(tws, distance_m):
+def test_guided_controller_beats_to_a_waypoint_dead_upwind(tws, distance_m):
     """Started at rest close hauled, the boat tacks inside the 50 m corridor up to a waypoint dead
     upwind, within 1.6 x the time the polar's best upwind VMG needs."""
     yaw = float(compass_to_yaw(270.0))
