@@ -20,8 +20,9 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 from pathlib import Path
+
+from sailopt.fileio import atomic_path
 
 HERE = Path(__file__).resolve().parent
 REPO_ROOT = HERE.parent
@@ -91,22 +92,14 @@ def cut(source: Path | str | None = None, out: Path | str = DEFAULT_OUT) -> tupl
     data = source.read_bytes()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=out.name + ".", suffix=".tmp", dir=out.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            for offset, length, _, _ in messages:
-                message = data[offset:offset + length]
-                if message[:4] != b"GRIB" or message[-4:] != b"7777":
-                    raise ValueError(f"{source}: message at byte {offset} is not a whole GRIB message")
-                f.write(message)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; ship an ordinary readable file
-        os.replace(tmp, out)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(out) as tmp, open(tmp, "wb") as f:
+        for offset, length, _, _ in messages:
+            message = data[offset:offset + length]
+            if message[:4] != b"GRIB" or message[-4:] != b"7777":
+                raise ValueError(f"{source}: message at byte {offset} is not a whole GRIB message")
+            f.write(message)
+        f.flush()
+        os.fsync(f.fileno())
     return out, steps
 
 

@@ -88,7 +88,7 @@ import time as _time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -104,6 +104,10 @@ from sailopt.routing.route import Route
 from sailopt.routing.sailcheck import sail_check
 from sailopt.units import KNOT_MS
 from sailopt.weather.windfield import to_epoch_seconds
+
+if TYPE_CHECKING:
+    from sailopt.boat import Polar
+    from sailopt.weather import WindField
 
 _LOG = logging.getLogger(__name__)
 
@@ -478,8 +482,8 @@ def _box_around(lat: np.ndarray, lon: np.ndarray, radius_m: float) -> tuple[np.n
 
 def refine_route(
     route: Route,
-    wind: Any,
-    polar: Any,
+    wind: WindField,
+    polar: Polar,
     *,
     land: LandMask | Literal["globe"] | None = "globe",
     obstacles: Obstacles | None = None,

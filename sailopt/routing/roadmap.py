@@ -32,7 +32,7 @@ import time as _time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -43,6 +43,9 @@ from sailopt.routing.graph import Graph
 from sailopt.routing.land import M_PER_DEG_LAT, LandMask
 from sailopt.routing.obstacles import Obstacles
 from sailopt.routing.region import Region, unit_vectors
+
+if TYPE_CHECKING:
+    from sailopt.weather import WindField
 
 _LOG = logging.getLogger(__name__)
 
@@ -328,7 +331,7 @@ def _validate_points(labels: list[str], lat: np.ndarray, lon: np.ndarray, domain
 def build_roadmap(
     points: Sequence[tuple[float, float]],
     *,
-    wind: Any,
+    wind: WindField,
     region: Region,
     spacing_m: float,
     radius_m: float,
