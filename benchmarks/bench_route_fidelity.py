@@ -36,7 +36,9 @@ NE_ATL = SHARED / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2"
 
 PASSAGES = [
     # name, forecast, polar, points, departure offset (h after the first valid time), tack = gybe time (s)
-    ("sample Lorient -> A Coruna (default)", REPO / "weather_samples" / "gfs-synthetic-biscay-0p25.grb2", ROBOTIC,
+    ("default: real GFS sample Lorient -> A Coruna", REPO / "weather_samples" / "gfs-0p25-biscay-2025112906.grb2",
+     ROBOTIC, [(47.3, -3.6), (43.7, -8.3)], 0, 60.0),
+    ("synthetic sample Lorient -> A Coruna", REPO / "weather_samples" / "gfs-synthetic-biscay-0p25.grb2", ROBOTIC,
      [(47.3, -3.6), (43.7, -8.3)], 0, 60.0),
     ("GFS NE Atl. Biscay, Class 40", NE_ATL, CLASS40, [(47.0, -5.5), (43.8, -8.5)], 0, 0.0),
     ("GFS NE Atl. western approaches, Class 40", NE_ATL, CLASS40, [(49.0, -6.0), (46.0, -12.0)], 24, 0.0),

@@ -236,7 +236,7 @@ def test_gains_validation(field, value):
     assert isinstance(ControllerConfigError("x"), ValueError)
 
 
-def test_tau_blend_zero_is_allowed():
+def test_tau_blend_defaults_to_the_lagged_blend_and_zero_is_allowed():
     assert ControllerGains().tau_blend == 5.0  # the closed loop's lagged blend by default
     assert ControllerGains(tau_blend=0.0).tau_blend == 0.0
 
