@@ -59,10 +59,10 @@ def main(argv: list[str] | None = None) -> int:
         except NoRouteError:
             continue
         graph = plan.roadmap.graph
-        w_args, p_args = kernels.wind_arrays(wind), kernels.polar_arrays(polar)
+        env = kernels.sailing_env(wind, polar)
         pieces = kernels.piece_limits(wind)
         t0 = epoch_seconds(depart)
-        t_end = min(float(w_args[2][-1]), t0 + 72 * 3600.0) - 4 * 3600.0
+        t_end = min(float(env[0][2][-1]), t0 + 72 * 3600.0) - 4 * 3600.0
         src = graph.src()
         edges = rng.integers(0, graph.n_edges, args.pairs)
         starts = rng.uniform(t0, t_end, args.pairs)
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
             n_bad = n_ok = 0
             for e, t in zip(edges, starts, strict=True):
                 a, b = int(src[e]), int(graph.dst[e])
-                leg = (lat[a], lon[a], lat[b], lon[b], *pieces, *w_args, *p_args)
+                leg = (lat[a], lon[a], lat[b], lon[b], *pieces, env)
                 now = t + kernels.segment_time(t, *leg)
                 later = t + delay + kernels.segment_time(t + delay, *leg)
                 if np.isfinite(now) and np.isfinite(later):
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         route = plan.route
         waiting = no_wait = t0  # both without manoeuvre times (segment_time has none): like with like
         for k in range(route.n_waypoints - 1):
-            leg = (route.lat[k], route.lon[k], route.lat[k + 1], route.lon[k + 1], *pieces, *w_args, *p_args)
+            leg = (route.lat[k], route.lon[k], route.lat[k + 1], route.lon[k + 1], *pieces, env)
             waiting = min(waiting + w + kernels.segment_time(waiting + w, *leg) for w in WAITS_S)
             no_wait += kernels.segment_time(no_wait, *leg)
         gain_text = f"{100.0 * (no_wait - waiting) / (no_wait - t0):.3f}%"

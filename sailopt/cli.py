@@ -270,23 +270,65 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _routing_parser(nodes: int) -> argparse.ArgumentParser:
-    """The options of :class:`~sailopt.routing.RoutingOptions`, ``--nodes`` defaulting to ``nodes``."""
+    """The options of :class:`~sailopt.routing.RoutingOptions`, ``--nodes`` defaulting to ``nodes``.
+
+    Their defaults are None here: :func:`_routing_options` tells what the command line gives from
+    what an ``--options`` file gives, and applies the defaults last.
+    """
     routing = _Parser(add_help=False)
+    routing.set_defaults(default_nodes=nodes)
     options = routing.add_argument_group("routing options (sailopt.routing.RoutingOptions)")
-    options.add_argument("--nodes", type=_nodes, default=nodes, metavar="N",
+    options.add_argument("--options", type=Path, metavar="FILE.toml",
+                         help="routing options file: keys named as the RoutingOptions and SailingConditions fields "
+                              "(docs/cli.md); the command line overrides it")
+    options.add_argument("--nodes", type=_nodes, metavar="N",
                          help="nodes of the coarse roadmap round the legs; the finer corridor roadmaps follow from it "
                               f"(default {nodes})")
-    options.add_argument("--seed", type=_seed, default=0, metavar="N", help="roadmap sampler seed (default 0)")
-    options.add_argument("--tack-time", type=_non_negative, default=DEFAULT_TACK_TIME_S, metavar="S",
+    options.add_argument("--seed", type=_seed, metavar="N", help="roadmap sampler seed (default 0)")
+    options.add_argument("--tack-time", type=_non_negative, metavar="S",
                          help=f"time lost per tack, s (default {DEFAULT_TACK_TIME_S:g})")
-    options.add_argument("--gybe-time", type=_non_negative, default=DEFAULT_GYBE_TIME_S, metavar="S",
+    options.add_argument("--gybe-time", type=_non_negative, metavar="S",
                          help=f"time lost per gybe, s (default {DEFAULT_GYBE_TIME_S:g})")
     options.add_argument("--obstacles", type=Path, metavar="FILE.geojson",
                          help="obstacles: Points with radius_m (circles), LineStrings, Polygons")
-    options.add_argument("--land-margin", type=_non_negative, default=0.0, metavar="M",
-                         help="safety margin from land, m (default 0)")
-    options.add_argument("--no-refine", action="store_true", help="skip the continuous refinement of the graph route")
+    options.add_argument("--land-margin", type=_non_negative, metavar="M", help="safety margin from land, m (default 0)")
+    options.add_argument("--no-refine", action="store_const", const=True, dest="no_refine",
+                         help="skip the continuous refinement of the graph route")
+    water = routing.add_argument_group("currents (sailopt.routing.SailingConditions)")
+    water.add_argument("--currents", nargs="+", type=Path, metavar="FILE",
+                       help="surface currents: netCDF (CF or common names) or GRIB2 file(s), or a folder")
+    water.add_argument("--currents-hold", action="store_const", const=True,
+                       help="use the currents' nearest time step outside their time span (e.g. one analysis)")
+    water.add_argument("--currents-gaps-still", action="store_const", const=True,
+                       help="take land, gaps and points beyond the currents' area as still water (default: an error)")
+    limits = routing.add_argument_group("limits, each a hard constraint reported by name when it blocks the route")
+    limits.add_argument("--max-tws", type=_positive, metavar="KN", help="largest true wind over the water, knots")
+    limits.add_argument("--max-gust", type=_positive, metavar="KN", help="largest forecast gust, knots (GRIB gust)")
+    limits.add_argument("--max-wave", type=_positive, metavar="M", help="largest significant wave height, m (GRIB swh)")
+    limits.add_argument("--max-lat", type=_finite, metavar="DEG", help="northernmost latitude, degrees")
+    limits.add_argument("--min-lat", type=_finite, metavar="DEG", help="southernmost latitude, degrees")
+    boat = routing.add_argument_group("boat realism")
+    boat.add_argument("--efficiency", type=_positive, metavar="F", help="factor on every polar speed (default 1)")
+    boat.add_argument("--efficiency-upwind", type=_positive, metavar="F",
+                      help="further factor on the polar's rows below TWA 67.5 deg (default 1)")
+    boat.add_argument("--efficiency-reach", type=_positive, metavar="F",
+                      help="further factor on the rows from TWA 67.5 to 112.5 deg (default 1)")
+    boat.add_argument("--efficiency-downwind", type=_positive, metavar="F",
+                      help="further factor on the rows from TWA 112.5 deg (default 1)")
+    boat.add_argument("--motor-below", type=_positive, metavar="KN",
+                      help="motor where the sailing speed would be below this, knots (with --motor-speed)")
+    boat.add_argument("--motor-speed", type=_positive, metavar="KN", help="speed through the water under engine, knots")
     return routing
+
+
+_ROUTING_ARGS = {
+    "nodes": "nodes", "seed": "seed", "tack_time": "tack_time_s", "gybe_time": "gybe_time_s",
+    "land_margin": "land_margin_m", "max_tws": "max_tws_kn", "max_gust": "max_gust_kn", "max_wave": "max_wave_m",
+    "max_lat": "max_lat", "min_lat": "min_lat", "efficiency": "efficiency", "efficiency_upwind": "efficiency_upwind",
+    "efficiency_reach": "efficiency_reach", "efficiency_downwind": "efficiency_downwind",
+    "motor_below": "motor_below_kn", "motor_speed": "motor_speed_kn",
+}
+"""Routing command-line options (argparse names) and the RoutingOptions / SailingConditions fields they set."""
 
 
 # ----------------------------------------------------------------------------- argument types
@@ -337,6 +379,13 @@ def _nodes(text: str) -> int:
 
 def _seed(text: str) -> int:
     return _whole(text, 0)
+
+
+def _positive(text: str) -> float:
+    value = _finite(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number above 0, got {text!r}")
+    return value
 
 
 def _positive_int(text: str) -> int:
@@ -539,7 +588,7 @@ def _cmd_route(args: argparse.Namespace) -> int:
     wind = open_forecast(gribs)
     depart = args.depart if args.depart is not None else wind.time[0]
     departure_seconds(wind, depart)
-    progress.say(f"building the roadmaps ({args.nodes} coarse nodes, then corridors round the best route)")
+    progress.say(f"building the roadmaps ({routing.nodes} coarse nodes, then corridors round the best route)")
     plan = plan_route(wind, polar, points, depart, routing, progress=progress.stage)
     route = plan.route
     with OutputGroup() as outputs:
@@ -548,7 +597,8 @@ def _cmd_route(args: argparse.Namespace) -> int:
         if args.plot is not None:
             from sailopt.plotting import plot_route_map, save_figure
 
-            save_figure(plot_route_map(route, wind=wind, graph=plan.roadmap.graph), outputs.path(args.plot))
+            save_figure(plot_route_map(route, wind=wind, currents=routing.conditions.currents, graph=plan.roadmap.graph),
+                        outputs.path(args.plot))
     written = [str(path) for path in outputs.targets]
     progress.done()
     summary = route.to_dict()
@@ -561,10 +611,12 @@ def _cmd_route(args: argparse.Namespace) -> int:
         "gybes": route.gybes,
         "depart": summary["depart"],
         "arrive": summary["arrive"],
-        "tack_time_s": args.tack_time,
-        "gybe_time_s": args.gybe_time,
+        "tack_time_s": routing.tack_time_s,
+        "gybe_time_s": routing.gybe_time_s,
+        "motor_s": route.motor_total_s,
         "polar": polar.name,
         "forecast": list(wind.sources),
+        "conditions": _conditions_report(routing.conditions),
         "waypoints": summary["waypoints"],
         "graph_duration_s": plan.graph_route.duration_s,
         "refined_duration_s": plan.refinement.refined_duration_s if plan.refinement is not None else None,
@@ -583,6 +635,15 @@ def _cmd_route(args: argparse.Namespace) -> int:
         f"{route.distance_m / 1852:.1f} nm sailed for {route.great_circle_m / 1852:.1f} nm great circle, "
         f"{route.tacks} tacks, {route.gybes} gybes, {route.n_waypoints} waypoints"
     )
+    conditions = routing.conditions
+    if conditions.currents is not None or conditions.limits() or conditions.motoring:
+        parts = []
+        if conditions.currents is not None:
+            parts.append(f"currents from {len(conditions.currents.sources)} file(s)")
+        parts += [f"{name} {value:g}" for name, value in conditions.limits().items()]
+        if conditions.motoring:
+            parts.append(f"{route.motor_total_s / 3600.0:.1f} h under engine")
+        print("conditions: " + ", ".join(parts))
     stages = " -> ".join(f"{st.nodes} nodes ({st.duration_s / 3600:.2f} h)" for st in plan.stages)
     print(
         f"roadmaps {stages}; last {plan.roadmap.graph.n_edges} directed edges; "
@@ -945,21 +1006,56 @@ def _load_boat_params(path: Path | None):
     return BoatParams.from_file(path)
 
 
-def _routing_options(args: argparse.Namespace):
-    """The :class:`~sailopt.routing.RoutingOptions` of a routing command's options (obstacles file read)."""
-    from sailopt.routing.land import DEFAULT_DISTANCE_CAP_M
-    from sailopt.routing.options import RoutingOptions
+def _conditions_report(conditions: Any) -> dict[str, Any]:
+    """The JSON description of a :class:`~sailopt.routing.conditions.SailingConditions`."""
+    current = conditions.currents
+    return {
+        "currents": None if current is None else {"files": list(current.sources), "hold": current.hold,
+                                                 "gaps_still": current.nan_as_zero},
+        "limits": conditions.limits(),
+        "efficiency": {name: getattr(conditions, name) for name in ("efficiency", "efficiency_upwind",
+                                                                   "efficiency_reach", "efficiency_downwind")},
+        "motor": None if not conditions.motoring else {"below_kn": conditions.motor_below_kn,
+                                                      "speed_kn": conditions.motor_speed_kn},
+    }
 
-    if args.land_margin >= DEFAULT_DISTANCE_CAP_M:
+
+def _routing_options(args: argparse.Namespace):
+    """The :class:`~sailopt.routing.RoutingOptions` of a routing command: its ``--options`` file, then its options.
+
+    Files named on the command line (obstacles, currents) are read here.
+    """
+    from sailopt.routing.land import DEFAULT_DISTANCE_CAP_M
+    from sailopt.routing.options import RoutingOptions, read_options_file
+
+    settings: dict[str, Any] = {"nodes": args.default_nodes}
+    if args.options is not None:
+        _check_input(args.options, "routing options file")
+        settings.update(read_options_file(args.options))
+    settings.update({field: getattr(args, name) for name, field in _ROUTING_ARGS.items()
+                     if getattr(args, name) is not None})
+    if args.no_refine:
+        settings["refine"] = False
+    margin = settings.get("land_margin_m", 0.0)
+    if isinstance(margin, int | float) and margin >= DEFAULT_DISTANCE_CAP_M:
         raise UsageError(f"--land-margin must be below {DEFAULT_DISTANCE_CAP_M:g} m (the reach of the land mask), "
-                         f"got {args.land_margin:g}")
-    obstacles = None
+                         f"got {margin:g}")
     if args.obstacles is not None:
         from sailopt.routing.obstacles import load_obstacles_geojson
 
-        obstacles = load_obstacles_geojson(args.obstacles)
-    return RoutingOptions(nodes=args.nodes, seed=args.seed, tack_time_s=args.tack_time, gybe_time_s=args.gybe_time,
-                          obstacles=obstacles, land_margin_m=args.land_margin, refine=not args.no_refine)
+        settings["obstacles"] = load_obstacles_geojson(args.obstacles)
+    if args.currents is not None:
+        from sailopt.weather import open_currents
+
+        settings["currents"] = open_currents(args.currents, hold=bool(args.currents_hold),
+                                             nan_as_zero=bool(args.currents_gaps_still))
+    elif args.currents_hold or args.currents_gaps_still:
+        current = settings.get("currents")
+        if current is None:
+            raise UsageError("--currents-hold and --currents-gaps-still need --currents (or currents in --options)")
+        settings["currents"] = dataclasses.replace(current, hold=bool(args.currents_hold) or current.hold,
+                                                   nan_as_zero=bool(args.currents_gaps_still) or current.nan_as_zero)
+    return RoutingOptions().replace(**settings)
 
 
 def _load_gains(path: Path | None, base: Any = None):

@@ -59,15 +59,15 @@ def both_polars(request):
 
 @pytest.fixture(scope="session")
 def sails_as_claimed():
-    """``check(route, wind, polar)``: asserts the fine-step check sails the route in its claimed time (0.5%)."""
+    """``check(route, wind, polar, conditions=None)``: asserts the fine-step check sails the route in its claimed time (0.5%)."""
     return _assert_sails_as_claimed
 
 
-def _assert_sails_as_claimed(route, wind, polar, tolerance: float = 0.005):
+def _assert_sails_as_claimed(route, wind, polar, tolerance: float = 0.005, conditions=None):
     from sailopt.routing.sailcheck import sail_check
 
     check = sail_check(route.lat, route.lon, wind, polar, route.time[0], tack_time_s=route.tack_time_s,
-                       gybe_time_s=route.gybe_time_s)
+                       gybe_time_s=route.gybe_time_s, **({} if conditions is None else {"conditions": conditions}))
     assert check.sailable, check.reason
     assert abs(check.duration_s / route.duration_s - 1.0) <= tolerance, (check.duration_s, route.duration_s)
     return check

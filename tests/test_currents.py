@@ -267,18 +267,23 @@ def test_curvilinear_grid_is_rejected(tmp_path):
         open_currents(path)
 
 
-def test_grib_and_garbage_are_rejected(tmp_path):
+def test_corrupt_grib_and_garbage_are_rejected(tmp_path):
     (grib := tmp_path / "c.grb2").write_bytes(b"GRIB\x00\x00\x00\x02" + bytes(100))
-    with pytest.raises(WeatherDataError, match=r"c\.grb2: GRIB currents are not supported"):
+    with pytest.raises(WeatherDataError, match=r"c\.grb2: corrupt GRIB: the sections of message 1"):
         open_currents(grib)
     (junk := tmp_path / "j.nc").write_bytes(b"hello")
-    with pytest.raises(WeatherDataError, match=r"j\.nc: not a netCDF file"):
+    with pytest.raises(WeatherDataError, match=r"j\.nc: not a netCDF or GRIB file"):
         open_currents(junk)
     (cut := tmp_path / "cut.nc").write_bytes(b"\x89HDF" + bytes(50))
     with pytest.raises(WeatherDataError, match=r"cut\.nc: unreadable netCDF"):
         open_currents(cut)
     with pytest.raises(WeatherDataError, match="no such file"):
         open_currents(tmp_path / "missing.nc")
+    (empty := tmp_path / "empty").mkdir()
+    with pytest.raises(WeatherDataError, match=r"empty: directory holds no currents file"):
+        open_currents(empty)
+    with pytest.raises(WeatherDataError, match=r"^no currents file given$"):
+        open_currents([])
 
 
 # ---------------------------------------------------------------------- real files (PROVENANCE.md figures)

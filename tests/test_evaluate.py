@@ -285,14 +285,13 @@ def test_compiled_segment_time_is_the_evaluators_rule():
     v = rng.normal(-2.0, 2.0, (3, lat.size, lon.size))
     wind = WindField.from_arrays(lat, lon, time, u, v)
     polar = robotic_sailboat_polar()
-    w_args, p_args = kernels.wind_arrays(wind), kernels.polar_arrays(polar)
+    env = kernels.sailing_env(wind, polar)
     for _ in range(20):
         a = (rng.uniform(44.5, 46.5), rng.uniform(-7.5, -3.5))
         b = (a[0] + rng.uniform(-0.1, 0.1), a[1] + rng.uniform(-0.1, 0.1))
         depart = time[0] + np.timedelta64(int(rng.uniform(0, 10 * 3600)), "s")
         t0 = epoch_seconds(depart)
-        cost = kernels.segment_time(t0, a[0], a[1] % 360.0, b[0], b[1] % 360.0, *kernels.piece_limits(wind),
-                                    *w_args, *p_args)
+        cost = kernels.segment_time(t0, a[0], a[1] % 360.0, b[0], b[1] % 360.0, *kernels.piece_limits(wind), env)
         if not np.isfinite(cost):
             continue
         route = evaluate_path([a[0], b[0]], [a[1], b[1]], wind, polar, depart, 0.0, 0.0)  # segment_time: no manoeuvre

@@ -95,7 +95,7 @@ def brute_force(graph: Graph, wind: WindField, polar: Polar, t0: float, waypoint
     dst = graph.dst
     xyz = kernels.node_vectors(np.asarray(graph.lat, dtype=float), np.asarray(graph.lon, dtype=float))
     length = kernels.edge_lengths(xyz, graph.indptr.astype(np.int64), dst)
-    args = (*kernels.piece_limits(wind), tack, gybe, *kernels.wind_arrays(wind), *kernels.polar_arrays(polar))
+    args = (*kernels.piece_limits(wind), tack, gybe, kernels.sailing_env(wind, polar))
     legs = len(waypoints) - 1
     best: dict[tuple[int, int, int], float] = {}
     heap = [(t0, 0, waypoints[0], -1, -1)]  # time, leg, node, incoming edge, its last label

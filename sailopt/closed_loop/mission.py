@@ -246,7 +246,8 @@ def run_mission(
         Via points of the route.
     routing : RoutingOptions
         How the route is computed (:func:`~sailopt.routing.planner.plan_route`); default
-        :data:`MISSION_ROUTING`.
+        :data:`MISSION_ROUTING`. The simulator sails in still water without an engine, so its
+        conditions may hold limits and efficiency but no currents and no motoring.
     gains : ControllerGains, optional
         Base controller gains (default ``ControllerGains()``).
     vcrit_ms : float
@@ -280,7 +281,8 @@ def run_mission(
     Raises
     ------
     ClosedLoopError
-        On an invalid factor or interval.
+        On an invalid factor or interval, or routing conditions with currents or motoring (the
+        simulator has neither).
     sailopt.errors.NoRouteError, sailopt.errors.OutOfDomainError
         From routing, or when the boat leaves the forecast.
     """
@@ -290,6 +292,9 @@ def run_mission(
         raise ClosedLoopError(f"time_limit_factor must be > 1, got {time_limit_factor}")
     if not (math.isfinite(gpx_interval_s) and gpx_interval_s > 0):
         raise ClosedLoopError(f"gpx_interval_s must be > 0, got {gpx_interval_s}")
+    if routing.conditions.currents is not None or routing.conditions.motoring:
+        raise ClosedLoopError("the mission's simulator sails in still water without an engine: route it without "
+                              "currents and motoring")
     params = params if params is not None else BoatParams.robotic_sailboat()
     plan = plan_route(wind_field, polar, [tuple(start), *map(tuple, via), tuple(goal)], depart, routing)
     route = plan.route

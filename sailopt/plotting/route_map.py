@@ -1,4 +1,4 @@
-"""Route map (after the paper's Fig. 3): roadmap, coastline, wind at departure, route coloured by boat speed.
+"""Route map (after the paper's Fig. 3): roadmap, coastline, wind and currents at departure, route coloured by speed.
 
 Longitudes are drawn in [-180, 180] (the axes' data coordinates are ordinary longitudes, whatever
 convention the forecast stores), except on a map spanning the antimeridian, which is drawn in
@@ -31,11 +31,25 @@ COAST_GRID = 400
 MAX_ARROWS = 18
 """Largest number of wind arrows per axis."""
 
+CURRENT_ARROWS = MAX_ARROWS - 1
+"""Current arrows per axis: at the centres of the wind arrows' grid cells, so the two never overlap."""
+
+CURRENT_SCALE_MIN_KN = 0.5
+"""Current arrows are scaled so that the 95th percentile of their speeds spans their spacing, as if
+that speed were at least this, kn (so a 1 kn key is at most two spacings long)."""
+
+CURRENT_COLOUR = "#3f6f6a"
+"""Muted dark teal of the current arrows (the wind's are a light tab:blue)."""
+
+MOTOR_COLOUR = "tab:red"
+"""Colour of the dashed line over the segments sailed under engine."""
+
 
 def plot_route_map(
     route: Route,
     *,
     wind: Any = None,
+    currents: Any = None,
     graph: Any = None,
     coastline: bool = True,
     title: str | None = None,
@@ -46,11 +60,21 @@ def plot_route_map(
     Parameters
     ----------
     route : Route
-        The route; drawn coloured by boat speed (knots, with a colour bar), with start, via
-        points, goal, tacks (x) and gybes (o) marked.
+        The route; drawn coloured by its speed over the ground (knots, with a colour bar labelled
+        "boat speed" in still water, "speed over ground" when the route meets a current), with
+        start, via points, goal, tacks (x) and gybes (o) marked. Segments with time under engine
+        (``motor_s > 0``) are overdrawn with a dashed red line, in the legend as
+        "under engine (x.x h)" with the route's total engine hours.
     wind : sailopt.weather.WindField, optional
         Forecast; its wind at the departure time is drawn as arrows pointing downwind (knots,
         with a 10 kn key).
+    currents : sailopt.weather.CurrentField, optional
+        Surface current; its current at the **departure time** (the field's ``hold`` applies to a
+        departure outside its time span) is drawn as muted dark teal arrows pointing the way the
+        water flows, on a regular grid of at most :data:`CURRENT_ARROWS` per axis over the map
+        (staggered from the wind arrows), in knots, with a 1 kn key. Points outside the field or
+        whose interpolation needs a land or no-data cell get no arrow (whatever the field's
+        ``nan_as_zero``).
     graph : sailopt.routing.graph.Graph, optional
         Roadmap; its edges are drawn as thin grey lines (at most :data:`MAX_GRAPH_EDGES`).
     coastline : bool
@@ -85,8 +109,9 @@ def plot_route_map(
         _draw_land(ax, lat_min, lat_max, lon_min, lon_max)
     if graph is not None:
         _draw_graph(ax, graph, shift)
-    if wind is not None:
-        _draw_wind(ax, wind, route.depart, shift, lat_min, lat_max, lon_min, lon_max)
+    wind_key = wind is not None and _draw_wind(ax, wind, route.depart, shift, lat_min, lat_max, lon_min, lon_max)
+    if currents is not None:
+        _draw_currents(ax, currents, route.depart, shift, (lat_min, lat_max, lon_min, lon_max), right=wind_key)
     _draw_route(ax, route, shift)
     ax.set_title(title if title is not None else (
         f"{route.duration_s / 3600:.1f} h, {route.distance_m / 1852:.1f} nm, {route.tacks} tacks, "
@@ -160,20 +185,54 @@ def _draw_graph(ax: Any, graph: Any, shift: float) -> None:
     ax.plot(lon, lat, ".", color="0.5", markersize=1.0, zorder=2)
 
 
-def _draw_wind(ax: Any, wind: Any, when: np.datetime64, shift: float, lat_min, lat_max, lon_min, lon_max) -> None:
+def _draw_wind(ax: Any, wind: Any, when: np.datetime64, shift: float, lat_min, lat_max, lon_min, lon_max) -> bool:
+    """Wind arrows at ``when`` with their key (top left); whether any were drawn."""
     lat = np.linspace(lat_min, lat_max, MAX_ARROWS)
     lon = np.linspace(lon_min, lon_max, MAX_ARROWS)
     glon, glat = np.meshgrid(lon, lat)
     # sampled in the route's own longitudes (the forecast's convention), drawn shifted
     sample = wind.sample(np.datetime64(when, "s"), glat, glon - shift, mask=True)
     if not np.any(sample.inside):
-        return
+        return False
     q = ax.quiver(glon, glat, sample.u / KNOT_MS, sample.v / KNOT_MS, color="tab:blue", alpha=0.6,
                   zorder=3, width=0.003)
     # the key sits inside the axes (top left, on a white patch) so the layout never clips it
     ax.quiverkey(q, 0.04, 0.965, 10.0, "wind at departure: 10 kn", labelpos="E", coordinates="axes",
                  fontproperties={"size": 8}, zorder=8)
     ax.add_patch(Rectangle((0.005, 0.935), 0.33, 0.06, transform=ax.transAxes, facecolor="white",
+                           edgecolor="0.6", linewidth=0.5, alpha=0.85, zorder=7.5))
+    return True
+
+
+def _draw_currents(ax: Any, currents: Any, when: np.datetime64, shift: float,
+                   extent: tuple[float, float, float, float], right: bool) -> None:
+    """Current arrows at ``when`` where the field has data, with a 1 kn key (top right when ``right``)."""
+    lat_min, lat_max, lon_min, lon_max = extent
+    edges_lat = np.linspace(lat_min, lat_max, CURRENT_ARROWS + 1)
+    edges_lon = np.linspace(lon_min, lon_max, CURRENT_ARROWS + 1)
+    glon, glat = np.meshgrid(0.5 * (edges_lon[:-1] + edges_lon[1:]), 0.5 * (edges_lat[:-1] + edges_lat[1:]))
+    # land and no-data cells stay NaN (nan_as_zero=False) and are left out, as are points off the field
+    sample = currents.sample(np.datetime64(when, "s"), glat, glon - shift, mask=True, nan_as_zero=False)
+    keep = np.isfinite(sample.u) & np.isfinite(sample.v)
+    if not np.any(keep):
+        return
+    u_kn, v_kn = sample.u[keep] / KNOT_MS, sample.v[keep] / KNOT_MS
+    # an arrow at the 95th percentile of the speeds is as long as the arrows' spacing (in the axes'
+    # width; the box's height over its width is the aspect times the latitude span over the
+    # longitude span), only the fastest few longer; a weak field is drawn as if that speed were
+    # CURRENT_SCALE_MIN_KN, so that weak currents look weak
+    height = float(ax.get_aspect()) * (lat_max - lat_min) / (lon_max - lon_min)
+    spacing = min(1.0, height) / CURRENT_ARROWS
+    scale = max(float(np.percentile(np.hypot(u_kn, v_kn), 95.0)), CURRENT_SCALE_MIN_KN) / spacing
+    q = ax.quiver(glon[keep], glat[keep], u_kn, v_kn, color=CURRENT_COLOUR, alpha=0.8, zorder=3, width=0.0025,
+                  scale=scale, scale_units="width")
+    # the key's arrow ends at X (label to its right), on a white patch inside the axes
+    key = 1.0 / scale
+    width = 0.34 + key
+    left = 0.995 - width if right else 0.005
+    ax.quiverkey(q, left + 0.01 + key, 0.965, 1.0, "current at departure: 1 kn", labelpos="E",
+                 coordinates="axes", fontproperties={"size": 8}, zorder=8)
+    ax.add_patch(Rectangle((left, 0.935), width, 0.06, transform=ax.transAxes, facecolor="white",
                            edgecolor="0.6", linewidth=0.5, alpha=0.85, zorder=7.5))
 
 
@@ -185,7 +244,17 @@ def _draw_route(ax: Any, route: Route, shift: float) -> None:
     lines = LineCollection(segments, cmap="viridis", linewidths=2.5, zorder=5)
     lines.set_array(speed_kn)
     ax.add_collection(lines)
-    ax.figure.colorbar(lines, ax=ax, shrink=0.8, label="boat speed (kn)")
+    in_current = bool(np.any(route.current_ms[:-1] > 0))
+    ax.figure.colorbar(lines, ax=ax, shrink=0.8, label="speed over ground (kn)" if in_current else "boat speed (kn)")
+    motor = np.flatnonzero(route.motor_s[:-1] > 0)
+    if motor.size:
+        # one line, the motored segments separated by NaN gaps
+        x = np.full(3 * motor.size, np.nan)
+        y = np.full(3 * motor.size, np.nan)
+        x[0::3], x[1::3] = lon[motor], lon[motor + 1]
+        y[0::3], y[1::3] = route.lat[motor], route.lat[motor + 1]
+        ax.plot(x, y, color=MOTOR_COLOUR, linestyle=(0, (3.0, 2.0)), linewidth=1.6, zorder=5.5,
+                label=f"under engine ({route.motor_total_s / 3600:.1f} h)")
     ax.plot(lon[0], route.lat[0], "o", color="tab:green", markersize=8, zorder=6, label="start")
     ax.plot(lon[-1], route.lat[-1], "*", color="tab:red", markersize=12, zorder=6, label="goal")
     if route.via_index:

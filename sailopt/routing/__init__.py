@@ -15,9 +15,10 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from sailopt.routing.conditions import SailingConditions
     from sailopt.routing.export import write_gpx_track, write_route
     from sailopt.routing.obstacles import Obstacles, load_obstacles_geojson
-    from sailopt.routing.options import RoutingOptions
+    from sailopt.routing.options import RoutingOptions, read_options_file
     from sailopt.routing.passage import check_points
     from sailopt.routing.planner import RoutePlan, departure_seconds, plan_route
     from sailopt.routing.refine import RefineResult, refine_route
@@ -33,11 +34,13 @@ _HOMES = {
     "RoutePlan": "planner",
     "RoutingOptions": "options",
     "SailCheck": "sailcheck",
+    "SailingConditions": "conditions",
     "SweepResult": "sweep",
     "check_points": "passage",
     "departure_seconds": "planner",
     "load_obstacles_geojson": "obstacles",
     "plan_route": "planner",
+    "read_options_file": "options",
     "refine_route": "refine",
     "run_sweep": "sweep",
     "sail_check": "sailcheck",
@@ -53,11 +56,13 @@ __all__ = [
     "RoutePlan",
     "RoutingOptions",
     "SailCheck",
+    "SailingConditions",
     "SweepResult",
     "check_points",
     "departure_seconds",
     "load_obstacles_geojson",
     "plan_route",
+    "read_options_file",
     "refine_route",
     "run_sweep",
     "sail_check",

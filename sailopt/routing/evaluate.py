@@ -6,14 +6,16 @@ search (:mod:`sailopt.routing.kernels`):
 
 * each segment is a great circle sailed with :func:`sailopt.routing.kernels.sail_leg`, the one
   route physics: in pieces of at most the wind grid's resolution and a few minutes
-  (:func:`~sailopt.routing.kernels.piece_limits`), each timed by the boat speed at its middle,
+  (:func:`~sailopt.routing.kernels.piece_limits`), each timed by the speed over the ground at
+  its middle (the current triangle, in the wind over the water: :mod:`sailopt.routing.conditions`),
   at the time the boat gets there;
 * between consecutive segments a manoeuvre time is added when the wind changes side (a tack
   when the bow crosses the wind, a gybe when the stern does; see
   :func:`sailopt.routing.kernels.manoeuvre_kind`); there is none before the first segment; the
   wind crossing dead downwind during a segment costs a gybe there;
-* a segment with a piece at zero boat speed (no-go zone, calm), or sailed outside the
-  forecast's span or grid, cannot be sailed.
+* a segment with a piece at zero boat speed (no-go zone, calm), against a current too strong,
+  breaking a hard limit, or sailed outside the forecast's span or grid or the currents' data,
+  cannot be sailed.
 
 The duration of a path returned by :func:`sailopt.routing.search.fastest_route` equals the
 search's own cost exactly.
@@ -37,6 +39,7 @@ from sailopt.weather.windfield import to_epoch_seconds
 
 if TYPE_CHECKING:
     from sailopt.boat import Polar
+    from sailopt.routing.conditions import SailingConditions
     from sailopt.weather import WindField
 
 _MANOEUVRE_NAMES = np.array(["", "tack", "gybe"])
@@ -53,6 +56,7 @@ def evaluate_path(
     max_piece_m: float | None = None,
     *,
     via_index: Sequence[int] = (),
+    conditions: SailingConditions | None = None,
 ) -> Route:
     """Sail a polyline through the forecast and return the timed route.
 
@@ -76,6 +80,8 @@ def evaluate_path(
     via_index : sequence of int
         Indices (into ``lat``/``lon``) of inner waypoints that are via points; they name the
         waypoints and define ``great_circle_m`` (start -> via points -> goal).
+    conditions : SailingConditions, optional
+        Currents, hard limits, efficiency and motoring (default: still water, none of them).
 
     Returns
     -------
@@ -86,7 +92,9 @@ def evaluate_path(
     NoRouteError
         A segment cannot be sailed; attributes ``segment_index`` (into the returned waypoints,
         after splitting), ``status`` (a ``kernels.STATUS_*`` code), ``reason`` and
-        ``closest_lat``/``closest_lon``/``closest_time`` (where the boat got stuck).
+        ``closest_lat``/``closest_lon``/``closest_time`` (where the boat got stuck) and ``limit``
+        (the :class:`~sailopt.routing.conditions.SailingConditions` field of the hard limit it
+        breaks, or None).
     sailopt.errors.ArgumentError
         Malformed input (a ``ValueError``).
     """
@@ -103,16 +111,18 @@ def evaluate_path(
     dst = np.arange(1, lat_a.size, dtype=np.int32)
     xyz = kernels.node_vectors(lat_a, lon_a)
     length = kernels.edge_lengths(xyz, indptr, dst)
-    start, speed, tws, twd, twa, kind, status, fail_s = kernels.sail_path(
-        t0, xyz, length, *kernels.piece_limits(wind), tack_s, gybe_s,
-        *kernels.wind_arrays(wind), *kernels.polar_arrays(polar),
-    )
+    env = kernels.sailing_env(wind, polar, conditions)
+    start, legs, kind, status, fail_s = kernels.sail_path(t0, xyz, length, *kernels.piece_limits(wind), tack_s,
+                                                          gybe_s, env)
     bad = np.flatnonzero(status != kernels.STATUS_OK)
     if bad.size:
         raise _unsailable(int(bad[0]), int(status[bad[0]]), float(start[bad[0]]), float(fail_s), lat_a, lon_a)
+    speed, tws, twd, twa, heading, stw, c_u, c_v, motor_s = legs.T
     course = initial_bearing_rad(lat_a[:-1], lon_a[:-1], lat_a[1:], lon_a[1:])
     gc = float(np.sum(distance_m(*_stops(lat_a, lon_a, via))))
     nan = np.array([np.nan])
+    c_speed = np.hypot(c_u, c_v)
+    c_dir = np.where(c_speed > 0, wrap_360(np.degrees(np.arctan2(c_u, c_v))), np.nan)
     return Route(
         time=np.round(start).astype(np.int64).astype("datetime64[s]"),
         elapsed_s=start - t0,
@@ -130,6 +140,11 @@ def evaluate_path(
         tack_time_s=tack_s,
         gybe_time_s=gybe_s,
         via_index=via,
+        heading_deg=np.concatenate([wrap_360(np.degrees(heading)), nan]),
+        stw_ms=np.concatenate([stw, nan]),
+        current_ms=np.concatenate([c_speed, nan]),
+        current_deg=np.concatenate([c_dir, nan]),
+        motor_s=np.concatenate([motor_s, [0.0]]),
     )
 
 
@@ -209,6 +224,7 @@ def _unsailable(q: int, status: int, t_s: float, fail_s: float, lat: np.ndarray,
     err.segment_index = q
     err.status = status
     err.reason = reason
+    err.limit = next((name for name, code in kernels.LIMIT_STATUS.items() if code == status), None)
     err.closest_lat = float(lat[q])
     err.closest_lon = float(lon[q])
     err.closest_time = when

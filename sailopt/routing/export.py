@@ -30,9 +30,12 @@ SAILOPT_NS = "urn:sailopt:gpx-extensions:1"
 
 _XSI_NS = "http://www.w3.org/2001/XMLSchema-instance"
 _EXTENSION_FIELDS = ("tws_ms", "twd_deg", "twa_deg", "speed_ms", "course_deg")
+_WATER_FIELDS = ("heading_deg", "stw_ms", "current_ms", "current_deg", "motor_s")
+"""Per-waypoint values of the boat through the water, the current and the engine, written after
+the older ones (so files readers knew keep their columns and elements in place)."""
 _CSV_COLUMNS = (
     "index", "name", "time", "elapsed_s", "lat", "lon", "tws_ms", "twd_deg", "twa_deg", "speed_ms",
-    "course_deg", "tack", "manoeuvre", "cumulative_m",
+    "course_deg", "tack", "manoeuvre", "cumulative_m", *_WATER_FIELDS,
 )
 
 
@@ -45,8 +48,20 @@ def write_gpx(route: Route, path: str | os.PathLike) -> Path:
 
     Each ``<rtept lat lon>`` has ``<time>``, ``<name>`` and ``<extensions>`` with the
     ``sailopt:`` values of the segment leaving it (``tws_ms``, ``twd_deg``, ``twa_deg``,
-    ``speed_ms``, ``course_deg``, ``tack``, ``manoeuvre``); the arrival point carries only its
-    ``cumulative_m``. Longitudes are written in [-180, 180) as GPX requires.
+    ``speed_ms`` over the ground, ``course_deg``, ``tack``, ``manoeuvre``), its ``cumulative_m``,
+    then ``heading_deg`` and ``stw_ms`` (heading and speed through the water), ``current_ms`` and
+    ``current_deg`` (current speed, m/s, and the direction it flows towards; absent where there is
+    no current direction, as in still water) and ``motor_s`` (seconds under engine on the segment).
+    Values that are NaN are left out; the arrival point carries only its ``cumulative_m``. The
+    metadata description gives the totals, and the engine hours when the boat motors. Longitudes are
+    written in [-180, 180) as GPX requires.
+
+    Parameters
+    ----------
+    route : Route
+        The route to write.
+    path : str or os.PathLike
+        Destination ``.gpx`` (overwritten).
 
     Returns
     -------
@@ -60,7 +75,7 @@ def write_gpx(route: Route, path: str | os.PathLike) -> Path:
     ET.SubElement(metadata, f"{g}name").text = "sailopt route"
     ET.SubElement(metadata, f"{g}desc").text = (
         f"{route.duration_s / 3600:.2f} h, {route.distance_m / 1852:.1f} nm, "
-        f"{route.tacks} tacks, {route.gybes} gybes; departure {format_utc(route.depart)}"
+        f"{route.tacks} tacks, {route.gybes} gybes{_engine_text(route)}; departure {format_utc(route.depart)}"
     )
     ET.SubElement(metadata, f"{g}time").text = format_utc(route.depart)
     rte = ET.SubElement(root, f"{g}rte")
@@ -82,7 +97,17 @@ def write_gpx(route: Route, path: str | os.PathLike) -> Path:
         if route.manoeuvres[i]:
             ET.SubElement(ext, f"{s}manoeuvre").text = str(route.manoeuvres[i])
         ET.SubElement(ext, f"{s}cumulative_m").text = _num(route.cumulative_m[i])
+        if i < route.n_waypoints - 1:
+            for name in _WATER_FIELDS:
+                value = float(getattr(route, name)[i])
+                if math.isfinite(value):
+                    ET.SubElement(ext, f"{s}{name}").text = _num(value)
     return _write_gpx(root, path)
+
+
+def _engine_text(route: Route) -> str:
+    """``", 1.5 h under engine"`` for a route that motors, ``""`` for one that never does."""
+    return f", {route.motor_total_s / 3600:.2f} h under engine" if route.motor_total_s > 0 else ""
 
 
 def write_gpx_track(lat: np.ndarray, lon: np.ndarray, time: np.ndarray, path: str | os.PathLike, *,
@@ -144,8 +169,22 @@ def write_geojson(route: Route, path: str | os.PathLike) -> Path:
     """Write the route as a GeoJSON FeatureCollection (RFC 7946).
 
     The first feature is the track, a LineString (a MultiLineString split at the antimeridian
-    when it crosses it) with the route totals as properties; then one Point per waypoint with
-    its values (NaN as null). Coordinates are ``[lon, lat]`` with longitudes in [-180, 180).
+    when it crosses it) with the route totals as properties (those of :meth:`Route.to_dict`,
+    ``motor_s`` the time under engine, s); then one Point per waypoint with its values (NaN as
+    null; heading and speed through the water, current and engine seconds among them).
+    Coordinates are ``[lon, lat]`` with longitudes in [-180, 180).
+
+    Parameters
+    ----------
+    route : Route
+        The route to write.
+    path : str or os.PathLike
+        Destination ``.geojson`` or ``.json`` (overwritten).
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
     """
     info = route.to_dict()
     waypoints = info.pop("waypoints")
@@ -165,7 +204,26 @@ def write_geojson(route: Route, path: str | os.PathLike) -> Path:
 
 
 def write_csv(route: Route, path: str | os.PathLike) -> Path:
-    """Write one CSV row per waypoint (header ``index,name,time,...``; empty cells where NaN; lon in [-180, 180))."""
+    """Write one CSV row per waypoint (header ``index,name,time,...``; empty cells where NaN; lon in [-180, 180)).
+
+    The columns are ``index, name, time, elapsed_s, lat, lon, tws_ms, twd_deg, twa_deg, speed_ms``
+    (over the ground)``, course_deg, tack, manoeuvre, cumulative_m``, then ``heading_deg, stw_ms``
+    (heading and speed through the water)``, current_ms, current_deg`` (current speed, m/s, and the
+    direction it flows towards, degrees) and ``motor_s`` (seconds under engine on the segment), each
+    the route's value at the waypoint (units as the :class:`Route` fields').
+
+    Parameters
+    ----------
+    route : Route
+        The route to write.
+    path : str or os.PathLike
+        Destination ``.csv`` (overwritten).
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
     names = route.names()
     tacks = route.tack_names()
     lon180 = wrap_180(route.lon)
@@ -177,6 +235,7 @@ def write_csv(route: Route, path: str | os.PathLike) -> Path:
                 i, names[i], format_utc(route.time[i]), _num(route.elapsed_s[i]), _num(route.lat[i]),
                 _num(lon180[i]), *(_num(getattr(route, f)[i]) for f in _EXTENSION_FIELDS),
                 tacks[i], str(route.manoeuvres[i]), _num(route.cumulative_m[i]),
+                *(_num(getattr(route, f)[i]) for f in _WATER_FIELDS),
             ])
     return Path(path)
 

@@ -9,9 +9,12 @@ run literally the same code and agree to the last bit:
   single-step field valid only at its time);
 * the polar lookup with the rules of :meth:`sailopt.boat.Polar.speed_kn`;
 * the route physics (:func:`sail_leg`): a leg is sailed on its great circle in pieces of at most
-  ``piece_m`` metres and ``piece_s`` seconds (:func:`piece_limits`), each timed by the boat
-  speed at its middle, at the time the boat gets there; a sample in the no-go zone, in a calm,
-  outside the grid or outside the forecast span makes the leg unsailable;
+  ``piece_m`` metres and ``piece_s`` seconds (:func:`piece_limits`), each timed by the speed over
+  the ground at its middle, at the time the boat gets there; the speed over the ground comes from
+  the current triangle (:func:`drift_angle`, :func:`sail`) with the polar read in the wind over the
+  water (the conventions are :mod:`sailopt.routing.conditions`'s); a sample in the no-go zone, in a
+  calm, against a current too strong, breaking a hard limit, outside the grid, the forecast span
+  or the currents' data makes the leg unsailable;
 * the manoeuvre rule between two consecutive segments (see :func:`manoeuvre_time`).
 
 Labels
@@ -21,18 +24,25 @@ the wind on starboard (TWA >= 0, TWA in [-180°, 180°)) and 1 with the wind on 
 is 1 when ``|TWA| >= 90°``. The manoeuvre between two legs depends only on the label of the first
 one's last piece and that of the second one's start.
 
-Wind-grid arguments
--------------------
-Kernels taking the wind receive ``(w_lat, w_lon, w_time, w_u, w_v, w_global)``: the field's
-latitude and longitude axes (degrees, ascending, regular), its valid times (float seconds since
-1970-01-01T00:00Z), the components (m/s, shape ``(ntime, nlat, nlon)``, float32 or float64) and
-whether the longitudes wrap periodically; see :func:`wind_arrays`.
+The environment ``env``
+-----------------------
+The physics kernels take one argument ``env = (wind, polar, current, limits)`` built by
+:func:`sailing_env`:
 
-Polar arguments
----------------
-``(p_twa, p_tws, p_bsp)``: the table's TWA rows (degrees), its TWS columns (knots) extended with
-a 0 kn column when the table starts above 0 kn, and the boat speeds (knots, shape
-``(ntwa, ntws)``) extended with zeros accordingly; see :func:`polar_arrays`.
+* ``wind = (w_lat, w_lon, w_time, w_u, w_v, w_global)``: the field's latitude and longitude axes
+  (degrees, ascending, regular), its valid times (float seconds since 1970-01-01T00:00Z), the
+  components (m/s, shape ``(ntime, nlat, nlon)``, float32 or float64) and whether the longitudes
+  wrap periodically (:func:`wind_arrays`);
+* ``polar = (p_twa, p_tws, p_bsp)``: the table's TWA rows (degrees), its TWS columns (knots)
+  extended with a 0 kn column when the table starts above 0 kn, and the boat speeds (knots, shape
+  ``(ntwa, ntws)``) extended with zeros accordingly (:func:`polar_arrays`), of the polar with the
+  efficiency applied;
+* ``current``: the current's grid like the wind's, and flags (:func:`current_arrays`), or None;
+* ``limits``: the hard limits and the motoring rule in SI units, with the gust and wave-height
+  grids they read (:func:`limit_array`), or None.
+
+None is a type of its own to numba: the kernels compiled for still water without limits prune
+the current and the checks at compile time and cost what they did before currents existed.
 
 Compilation
 -----------
@@ -114,9 +124,27 @@ STATUS_OUT_OF_TIME = 1
 STATUS_OUT_OF_AREA = 2
 """Segment status: it leaves the forecast's grid."""
 STATUS_NO_GO = 3
-"""Segment status: zero boat speed because the course is in the no-go zone (zero at any TWS)."""
+"""Segment status: zero boat speed because the heading is in the no-go zone (zero at any TWS)."""
 STATUS_CALM = 4
 """Segment status: zero (or undefined) boat speed at an angle the polar can sail: not enough wind."""
+STATUS_NO_HEADWAY = 5
+"""Segment status: the current is too strong: no heading makes good the course with way on."""
+STATUS_NO_CURRENT = 6
+"""Segment status: it needs the current where the currents have no data (off their grid, land, a gap)."""
+STATUS_CURRENT_TIME = 7
+"""Segment status: it would be sailed outside the currents' time span (and they are not held)."""
+STATUS_MAX_TWS = 8
+"""Segment status: the true wind over the water exceeds ``max_tws_kn``."""
+STATUS_MAX_GUST = 9
+"""Segment status: the forecast gust exceeds ``max_gust_kn``."""
+STATUS_MAX_WAVE = 10
+"""Segment status: the significant wave height exceeds ``max_wave_m``."""
+STATUS_MAX_LAT = 11
+"""Segment status: it goes north of ``max_lat``."""
+STATUS_MIN_LAT = 12
+"""Segment status: it goes south of ``min_lat``."""
+N_STATUS = 13
+"""Number of status codes (the search's ``counts`` has one slot per code; slot 0 counts settled states)."""
 
 STATUS_TEXT = {
     STATUS_OK: "sailable",
@@ -124,8 +152,34 @@ STATUS_TEXT = {
     STATUS_OUT_OF_AREA: "leaves the forecast's area",
     STATUS_NO_GO: "lies in the no-go zone (zero boat speed)",
     STATUS_CALM: "has too little wind (zero boat speed)",
+    STATUS_NO_HEADWAY: "meets a current too strong to make way against",
+    STATUS_NO_CURRENT: "needs currents where the currents file has no data (off its grid, land or a gap)",
+    STATUS_CURRENT_TIME: "would be sailed outside the currents' time span (hold them to use the nearest step)",
+    STATUS_MAX_TWS: "breaks max_tws_kn (true wind over the water above the limit)",
+    STATUS_MAX_GUST: "breaks max_gust_kn (forecast gusts above the limit)",
+    STATUS_MAX_WAVE: "breaks max_wave_m (significant wave height above the limit)",
+    STATUS_MAX_LAT: "breaks max_lat (north of the limit)",
+    STATUS_MIN_LAT: "breaks min_lat (south of the limit)",
 }
 """Human-readable meaning of the segment statuses."""
+
+LIMIT_STATUS = {
+    "max_tws_kn": STATUS_MAX_TWS, "max_gust_kn": STATUS_MAX_GUST, "max_wave_m": STATUS_MAX_WAVE,
+    "max_lat": STATUS_MAX_LAT, "min_lat": STATUS_MIN_LAT,
+}
+"""The status each hard limit of :class:`~sailopt.routing.conditions.SailingConditions` gives."""
+
+LIM_MAX_TWS, LIM_MAX_GUST, LIM_MAX_WAVE, LIM_MAX_LAT, LIM_MIN_LAT, LIM_MOTOR_BELOW, LIM_MOTOR_SPEED = range(7)
+"""Slots of the limits array (:func:`limit_array`)."""
+
+DRIFT_SCAN_RAD = math.radians(1.0)
+"""Step of :func:`drift_angle`'s outward scan for the first root, rad."""
+DRIFT_SCAN_STEPS = 90
+"""Scan steps of :func:`drift_angle` (90 steps of 1°: headings up to 90° off the course)."""
+DRIFT_TOL_RAD = 1e-12
+"""Bracket width at which :func:`drift_angle` stops, rad."""
+DRIFT_MAX_ITER = 100
+"""Most Illinois iterations of :func:`drift_angle` (it converges superlinearly: ~10)."""
 
 _RAD2DEG = 180.0 / math.pi  # multiplied, as numpy.degrees does
 
@@ -153,8 +207,75 @@ def polar_arrays(polar: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return twa, np.ascontiguousarray(tws), np.ascontiguousarray(bsp)
 
 
+def current_arrays(currents: Any) -> tuple | None:
+    """The kernels' current ``(c_lat, c_lon, c_time, c_u, c_v, c_global, c_hold, c_fill)`` of a ``CurrentField``.
+
+    The grid as :func:`wind_arrays` (NaN on land and gaps, or zero there with ``nan_as_zero``, as
+    ``CurrentField.sample`` reads it); ``c_hold`` and ``c_fill`` are the field's ``hold`` and
+    ``nan_as_zero`` (:func:`current_at`). None (still water) stays None: the
+    kernels compiled for it skip the current altogether.
+    """
+    if currents is None:
+        return None
+    grid = currents._filled if currents.nan_as_zero else currents._grid  # cells without data as zero, as sample()
+    return (*wind_arrays(grid), bool(currents.hold), bool(currents.nan_as_zero))
+
+
+def limit_array(conditions: Any, wind: Any) -> tuple | None:
+    """The kernels' limits ``(values, gust, wave)`` of a ``SailingConditions``, or None when it sets none.
+
+    ``values`` holds the limits and the motoring rule in SI units at the slots ``LIM_*`` (inf, -inf
+    or 0 when unset); ``gust`` and ``wave`` are the forecast's gust (m/s) and wave-height (m) grids
+    when their limit is set, else empty. None (no limit, no engine) makes the kernels compiled for
+    it skip the checks altogether.
+    """
+    if not conditions.limits() and not conditions.motoring:
+        return None
+
+    def given(value: float | None, scale: float, unset: float) -> float:
+        return unset if value is None else float(value) * scale
+
+    values = np.empty(7)
+    values[LIM_MAX_TWS] = given(conditions.max_tws_kn, KNOT_MS, np.inf)
+    values[LIM_MAX_GUST] = given(conditions.max_gust_kn, KNOT_MS, np.inf)
+    values[LIM_MAX_WAVE] = given(conditions.max_wave_m, 1.0, np.inf)
+    values[LIM_MAX_LAT] = given(conditions.max_lat, 1.0, np.inf)
+    values[LIM_MIN_LAT] = given(conditions.min_lat, 1.0, -np.inf)
+    values[LIM_MOTOR_BELOW] = given(conditions.motor_below_kn, KNOT_MS, 0.0)
+    values[LIM_MOTOR_SPEED] = given(conditions.motor_speed_kn, KNOT_MS, 0.0)
+    empty = np.zeros((0, 0, 0), dtype=np.asarray(wind.u).dtype)
+    gust = np.ascontiguousarray(wind.gust, dtype=empty.dtype) if conditions.max_gust_kn is not None else empty
+    wave = np.ascontiguousarray(wind.wave_height, dtype=empty.dtype) if conditions.max_wave_m is not None else empty
+    return values, gust, wave
+
+
+def sailing_env(wind: Any, polar: Any, conditions: Any = None) -> tuple:
+    """The kernels' ``env``: ``(wind, polar, current, limits)`` for a forecast, a polar and conditions.
+
+    ``wind`` is :func:`wind_arrays`; ``polar`` is :func:`polar_arrays` of the boat's polar
+    (``conditions.boat_polar``: the efficiency applied); ``current`` is :func:`current_arrays`;
+    ``limits`` is :func:`limit_array`. ``conditions`` None is still water without limits.
+
+    Raises
+    ------
+    sailopt.errors.ArgumentError
+        A gust or wave limit for a forecast without gusts or waves.
+    """
+    from sailopt.routing.conditions import STILL_WATER
+
+    cond = STILL_WATER if conditions is None else conditions
+    cond.check_forecast(wind)
+    return (wind_arrays(wind), polar_arrays(cond.boat_polar(polar)), current_arrays(cond.currents),
+            limit_array(cond, wind))
+
+
 PIECE_MAX_S = 600.0
 """Longest piece of a leg in time, s (see :func:`piece_limits`)."""
+
+MIN_PIECE_M = 1.0
+"""Shortest piece of a leg (but its last), m: where the speed over the ground falls to nearly
+nothing just ahead (a current the boat can barely stem), pieces cut to ``piece_s`` at that speed
+would shrink without end; 1 m is far below any piece a sailing speed gives (0.0017 m/s x 600 s)."""
 
 PIECES_PER_FORECAST_STEP = 18
 """Pieces of a leg per forecast time step at least (see :func:`piece_limits`)."""
@@ -176,18 +297,26 @@ def piece_limits(wind: Any, max_piece_m: float | None = None) -> tuple[float, fl
     return piece_m, min(PIECE_MAX_S, step / PIECES_PER_FORECAST_STEP)
 
 
-def speed_bound_ms(wind: Any, polar: Any) -> float:
-    """A boat speed (m/s) the polar never exceeds in this forecast's wind: the search's A* bound.
+def speed_bound_ms(wind: Any, polar: Any, conditions: Any = None) -> float:
+    """A speed over the ground (m/s) no boat sailing this forecast can exceed: the search's A* bound.
 
-    The table's largest speed over the columns up to the forecast's strongest wind, and at that
-    wind (the polar is bilinear, so no interpolated speed lies above the table values around it;
-    above its last column the table is held).
+    The boat's polar (``conditions.boat_polar``) at its largest over the columns up to the
+    strongest wind over the water (the forecast's strongest wind plus the strongest current), and
+    at that wind (the polar is bilinear, so no interpolated speed lies above the table values
+    around it; above its last column the table is held); at least the engine's speed when the
+    boat may motor; plus the strongest current.
     """
-    p_twa, p_tws, p_bsp = polar_arrays(polar)
-    tws_max = wind.max_speed_ms() / KNOT_MS
+    from sailopt.routing.conditions import STILL_WATER
+
+    cond = STILL_WATER if conditions is None else conditions
+    current_max = 0.0 if cond.currents is None else float(np.nan_to_num(cond.currents.max_speed_ms()))
+    p_twa, p_tws, p_bsp = polar_arrays(cond.boat_polar(polar))
+    tws_max = (wind.max_speed_ms() + current_max) / KNOT_MS
     at_max = max(polar_kn(tws_max, float(a), p_twa, p_tws, p_bsp) for a in p_twa)
     below = p_bsp[:, p_tws <= tws_max]
-    return max(at_max, float(below.max()) if below.size else 0.0) * KNOT_MS
+    sailing = max(at_max, float(below.max()) if below.size else 0.0) * KNOT_MS
+    motor = 0.0 if cond.motor_speed_kn is None else cond.motor_speed_kn * KNOT_MS
+    return max(sailing, motor) + current_max
 
 
 # --------------------------------------------------------------------------- scalar kernels
@@ -289,42 +418,198 @@ def polar_kn(tws_kn, abs_twa_deg, p_twa, p_tws, p_bsp):
 
 
 @numba.njit(cache=_CACHE)
-def sail(k, wt, lat, lon, course, w_lat, w_lon, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
-    """Boat speed on a course at one point: the wind there and the polar at its TWS and TWA.
+def boat_speed(tws, twd, heading, p_twa, p_tws, p_bsp, lim):
+    """Speed through the water (m/s) on ``heading`` (rad) in the wind over the water ``tws`` (m/s) from ``twd`` (rad).
 
-    Parameters
-    ----------
-    k, wt : int, float
-        Time interpolation from :func:`time_weight`.
-    lat, lon : float
-        The point, degrees.
-    course : float
-        Course there, rad (compass).
-
-    Returns
-    -------
-    speed_ms, tws_ms, twd_rad, twa_rad : float
-        Boat speed (m/s), true wind speed (m/s), direction "from" (rad, compass, in (-pi, pi])
-        and signed true wind angle (rad in [-pi, pi), positive with the wind on starboard).
-    status : int
-        ``STATUS_OK``, ``STATUS_OUT_OF_AREA``, ``STATUS_NO_GO`` or ``STATUS_CALM``.
+    Returns ``(stw_ms, twa_rad, motoring)``: the polar's speed at the heading's TWA (signed, rad in
+    [-pi, pi)), or the engine's speed ``lim[LIM_MOTOR_SPEED]`` where the polar's is below
+    ``lim[LIM_MOTOR_BELOW]`` (0: never).
     """
-    u, v, inside = wind_at(k, wt, lat, lon, w_lat, w_lon, w_u, w_v, w_global)
-    if not inside:
-        return 0.0, np.nan, np.nan, np.nan, STATUS_OUT_OF_AREA
-    tws = math.sqrt(u * u + v * v)
-    twd = math.atan2(-u, -v)
-    twa = (twd - course + math.pi) % (2.0 * math.pi)
+    twa = (twd - heading + math.pi) % (2.0 * math.pi)
     if twa >= 2.0 * math.pi:
         twa = 0.0
     twa -= math.pi
-    abs_deg = abs(twa) * _RAD2DEG
-    speed = polar_kn(tws / KNOT_MS, abs_deg, p_twa, p_tws, p_bsp) * KNOT_MS
-    if speed > 0.0:
-        return speed, tws, twd, twa, STATUS_OK
-    if not (polar_kn(p_tws[p_tws.shape[0] - 1], abs_deg, p_twa, p_tws, p_bsp) > 0.0):
-        return 0.0, tws, twd, twa, STATUS_NO_GO  # no speed at this angle even in the strongest wind
-    return 0.0, tws, twd, twa, STATUS_CALM
+    speed = polar_kn(tws / KNOT_MS, abs(twa) * _RAD2DEG, p_twa, p_tws, p_bsp) * KNOT_MS
+    if lim is None:  # pruned at compile time: no limits, no engine
+        return speed, twa, False
+    values = lim[0]
+    if speed < values[LIM_MOTOR_BELOW]:
+        return values[LIM_MOTOR_SPEED], twa, True
+    return speed, twa, False
+
+
+@numba.njit(cache=_CACHE)
+def drift_angle(tws, twd, course, along, right, p_twa, p_tws, p_bsp, lim):
+    """The current triangle: the heading's angle off the course (rad) that makes good ``course``.
+
+    ``along`` and ``right`` are the current's components along the course and to its right (m/s).
+    Solves ``g(d) = s(course + d) sin d + right = 0`` (``s`` from :func:`boat_speed`) for the root
+    closest to 0: scans ``d`` outward from 0 in steps of :data:`DRIFT_SCAN_RAD` on the side that
+    opposes the cross current up to 90°, then closes the bracket with the Illinois method to
+    :data:`DRIFT_TOL_RAD`. Returns ``(d, found)``; ``found`` is False when no heading within 90° of
+    the course cancels the cross current.
+    """
+    if right == 0.0:
+        return 0.0, True
+    sign = -1.0 if right > 0.0 else 1.0
+    d0, g0 = 0.0, right
+    d1, g1 = 0.0, right
+    found = False
+    for k in range(1, DRIFT_SCAN_STEPS + 1):
+        d1 = sign * min(k * DRIFT_SCAN_RAD, 0.5 * math.pi)
+        s1, _, _ = boat_speed(tws, twd, course + d1, p_twa, p_tws, p_bsp, lim)
+        g1 = s1 * math.sin(d1) + right
+        if g1 == 0.0:
+            return d1, True
+        if (g1 > 0.0) != (g0 > 0.0):
+            found = True
+            break
+        d0, g0 = d1, g1
+    if not found:
+        return 0.0, False
+    side = 0
+    for _ in range(DRIFT_MAX_ITER):
+        if abs(d1 - d0) <= DRIFT_TOL_RAD:
+            break
+        d = d1 - g1 * (d1 - d0) / (g1 - g0)
+        s, _, _ = boat_speed(tws, twd, course + d, p_twa, p_tws, p_bsp, lim)
+        g = s * math.sin(d) + right
+        if g == 0.0:
+            return d, True
+        if (g > 0.0) == (g1 > 0.0):  # d replaces d1; the kept end d0 is halved if it stays twice
+            d1, g1 = d, g
+            if side == -1:
+                g0 *= 0.5
+            side = -1
+        else:
+            d0, g0 = d1, g1
+            d1, g1 = d, g
+            side = 1
+    return d1 if abs(g1) <= abs(g0) else d0, True
+
+
+@numba.njit(cache=_CACHE)
+def sail(t, k, wt, lat, lon, course, wind, polar, current, lim):
+    """The boat on a course over the ground at one point and time: wind, current, heading and speed.
+
+    Parameters
+    ----------
+    t : float
+        Time, s since 1970 (for the current, which has its own time axis).
+    k, wt : int, float
+        The wind's time interpolation at ``t`` from :func:`time_weight`.
+    lat, lon : float
+        The point, degrees.
+    course : float
+        Course over the ground there, rad (compass).
+    wind, polar, current, lim : tuple, tuple, tuple or None, tuple or None
+        The parts of the kernels' environment (:func:`sailing_env`).
+
+    Returns
+    -------
+    sog_ms : float
+        Speed over the ground along the course, m/s (0 when ``status`` is not OK).
+    tws_ms, twd_rad, twa_rad : float
+        True wind over the water: speed (m/s), direction "from" (rad, compass, in (-pi, pi]) and
+        signed angle to the heading (rad in [-pi, pi), positive with the wind on starboard).
+    status : int
+        ``STATUS_OK`` or why the point cannot be sailed.
+    heading, stw_ms : float
+        Heading through the water (rad) and speed through the water (m/s).
+    motoring : bool
+        Whether the boat is under engine.
+    c_u, c_v : float
+        The current there, m/s (0 in still water).
+    """
+    p_twa, p_tws, p_bsp = polar
+    u, v, inside = wind_at(k, wt, lat, lon, wind[0], wind[1], wind[3], wind[4], wind[5])
+    if not inside:
+        return 0.0, np.nan, np.nan, np.nan, STATUS_OUT_OF_AREA, np.nan, 0.0, False, 0.0, 0.0
+    cu = cv = along = d = 0.0
+    found = True
+    if current is not None:  # pruned at compile time in still water
+        cu, cv, c_status = current_at(t, lat, lon, current)
+        if c_status != STATUS_OK:
+            return 0.0, np.nan, np.nan, np.nan, c_status, np.nan, 0.0, False, 0.0, 0.0
+        u -= cu
+        v -= cv
+    tws = math.sqrt(u * u + v * v)
+    twd = math.atan2(-u, -v)
+    if lim is not None:  # pruned at compile time without limits
+        status = limit_status(k, wt, lat, lon, tws, wind, lim)
+        if status != STATUS_OK:
+            return 0.0, tws, twd, np.nan, status, np.nan, 0.0, False, cu, cv
+    if current is not None:
+        along = cu * math.sin(course) + cv * math.cos(course)
+        right = cu * math.cos(course) - cv * math.sin(course)
+        d, found = drift_angle(tws, twd, course, along, right, p_twa, p_tws, p_bsp, lim)
+    heading = course + d
+    stw, twa, motoring = boat_speed(tws, twd, heading, p_twa, p_tws, p_bsp, lim)
+    if not found:
+        stw, twa, motoring = boat_speed(tws, twd, course, p_twa, p_tws, p_bsp, lim)
+        if stw > 0.0:  # the boat has way on the course, but no heading cancels the cross current
+            return 0.0, tws, twd, twa, STATUS_NO_HEADWAY, course, stw, motoring, cu, cv
+        heading = course  # no way on the course itself: say why (no-go zone or calm) below
+    if stw > 0.0:
+        sog = stw * math.cos(d) + along
+        if sog > 0.0:
+            return sog, tws, twd, twa, STATUS_OK, heading, stw, motoring, cu, cv
+        return 0.0, tws, twd, twa, STATUS_NO_HEADWAY, heading, stw, motoring, cu, cv
+    if not (polar_kn(p_tws[p_tws.shape[0] - 1], abs(twa) * _RAD2DEG, p_twa, p_tws, p_bsp) > 0.0):
+        return 0.0, tws, twd, twa, STATUS_NO_GO, heading, stw, motoring, cu, cv  # no speed here even in the strongest wind
+    return 0.0, tws, twd, twa, STATUS_CALM, heading, stw, motoring, cu, cv
+
+
+@numba.njit(cache=_CACHE)
+def current_at(t, lat, lon, current):
+    """Current ``(u, v, status)`` in m/s at a point and time (``current`` from :func:`current_arrays`).
+
+    Still water when the environment has no current. A time outside the current's span is held
+    at its nearest step with ``hold``, else ``STATUS_CURRENT_TIME``; a point off its grid or whose
+    interpolation needs a cell without data is still water with ``fill``, else ``STATUS_NO_CURRENT``.
+    """
+    if current is None:  # pruned at compile time: still water
+        return 0.0, 0.0, STATUS_OK
+    c_lat, c_lon, c_time, c_u, c_v, c_global, c_hold, c_fill = current
+    nt = c_time.shape[0]
+    if c_hold:
+        t = min(max(t, c_time[0]), c_time[nt - 1])
+    k, wt, ok = time_weight(t, c_time)
+    if not ok:
+        return 0.0, 0.0, STATUS_CURRENT_TIME
+    cu, cv, inside = wind_at(k, wt, lat, lon, c_lat, c_lon, c_u, c_v, c_global)
+    if inside and math.isfinite(cu) and math.isfinite(cv):
+        return cu, cv, STATUS_OK
+    if c_fill:
+        return 0.0, 0.0, STATUS_OK
+    return 0.0, 0.0, STATUS_NO_CURRENT
+
+
+@numba.njit(cache=_CACHE)
+def limit_status(k, wt, lat, lon, tws, wind, lim):
+    """``STATUS_OK``, or the status of the first hard limit the point breaks (``lim`` from :func:`limit_array`).
+
+    ``tws`` is the true wind over the water (m/s). Gusts and wave heights are read only when their
+    limit is set, bilinearly like the wind; a NaN there breaks no limit.
+    """
+    if lim is None:  # pruned at compile time: no limits
+        return STATUS_OK
+    values, gust_grid, wave_grid = lim
+    if lat > values[LIM_MAX_LAT]:
+        return STATUS_MAX_LAT
+    if lat < values[LIM_MIN_LAT]:
+        return STATUS_MIN_LAT
+    if tws > values[LIM_MAX_TWS]:
+        return STATUS_MAX_TWS
+    if values[LIM_MAX_GUST] < np.inf:
+        gust, _, _ = wind_at(k, wt, lat, lon, wind[0], wind[1], gust_grid, gust_grid, wind[5])
+        if gust > values[LIM_MAX_GUST]:
+            return STATUS_MAX_GUST
+    if values[LIM_MAX_WAVE] < np.inf:
+        wave, _, _ = wind_at(k, wt, lat, lon, wind[0], wind[1], wave_grid, wave_grid, wind[5])
+        if wave > values[LIM_MAX_WAVE]:
+            return STATUS_MAX_WAVE
+    return STATUS_OK
 
 
 @numba.njit(cache=_CACHE)
@@ -386,34 +671,34 @@ def node_vectors(lat, lon):
 
 
 @numba.njit(cache=_CACHE)
-def sail_point(t, f, delta, x1, y1, z1, x2, y2, z2, w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
+def sail_point(t, f, delta, x1, y1, z1, x2, y2, z2, env):
     """Sail at fraction ``f`` of a great circle at time ``t``: :func:`sail` at that point and its course.
 
     ``delta`` is the great circle's angle (rad) between the unit vectors ``(x1, y1, z1)`` and
-    ``(x2, y2, z2)``; the course is the circle's own (compass, rad) at the point. Returns
-    ``(speed_ms, tws_ms, twd_rad, twa_rad, status)`` as :func:`sail`, with ``STATUS_OUT_OF_TIME``
-    when ``t`` lies outside the forecast span.
+    ``(x2, y2, z2)``; the course is the circle's own (compass, rad) at the point. Returns what
+    :func:`sail` returns, with ``STATUS_OUT_OF_TIME`` when ``t`` lies outside the forecast span.
     """
-    k, wt, ok = time_weight(t, w_time)
+    k, wt, ok = time_weight(t, env[0][2])
     if not ok:
-        return 0.0, np.nan, np.nan, np.nan, STATUS_OUT_OF_TIME
+        return 0.0, np.nan, np.nan, np.nan, STATUS_OUT_OF_TIME, np.nan, 0.0, False, 0.0, 0.0
     lat, lon, course = point_and_course(f, delta, x1, y1, z1, x2, y2, z2)
-    return sail(k, wt, lat, lon, course, w_lat, w_lon, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+    return sail(t, k, wt, lat, lon, course, env[0], env[1], env[2], env[3])
 
 
 @numba.njit(cache=_CACHE)
-def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack_s, gybe_s,
-             w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, cutoff=np.inf):
+def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack_s, gybe_s, env, cutoff=np.inf):
     """Sail one great-circle leg from time ``t``: the route physics shared by search, evaluator and exports.
 
     The boat leaves the leg's first point at ``t`` after the manoeuvre from ``label_in`` (-1: none)
-    to the label of the wind there, then sails the leg at its course in pieces of at most
-    ``piece_m`` metres and ``piece_s`` seconds. Each piece is timed by the midpoint rule: the boat
-    speed at the piece's middle, at the time the boat gets there (predicted with the previous
-    speed), gives the piece's time; a piece longer than ``1.5 piece_s`` at that speed is cut to
-    ``piece_s`` and timed again. A change of wind side between pieces (the wind crossing dead
-    downwind) adds its manoeuvre time there. Any sample with zero boat speed (no-go zone, calm),
-    outside the grid or outside the forecast span makes the leg unsailable.
+    to the label of the wind there, then sails the leg at its course over the ground in pieces of
+    at most ``piece_m`` metres and ``piece_s`` seconds. Each piece is timed by the midpoint rule:
+    the speed over the ground at the piece's middle (:func:`sail`: the current triangle in the wind
+    over the water), at the time the boat gets there (predicted with the previous speed), gives the
+    piece's time; a piece longer than ``1.5 piece_s`` at that speed is cut to ``piece_s`` and timed
+    again (never below :data:`MIN_PIECE_M`). A change of wind side between pieces (the wind
+    crossing dead downwind) adds its manoeuvre time there. Any sample that cannot be sailed (no-go zone, calm, a current too strong,
+    a hard limit, outside the grid, the forecast span or the currents' data) makes the leg
+    unsailable.
 
     Parameters
     ----------
@@ -429,6 +714,8 @@ def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack
         Longest piece, m and s.
     tack_s, gybe_s : float
         Manoeuvre times, s.
+    env : tuple
+        Wind, polar, current and limits (:func:`sailing_env`).
     cutoff : float
         Stop sailing once the boat is later than this (s since 1970): the search needs no
         arrival it already has an earlier one for. The returned ``t_end`` is then past
@@ -447,13 +734,16 @@ def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack
     sail_s : float
         Time under way on the leg (without manoeuvres), s.
     tws, twd, twa : float
-        Wind at the leg's first point when the boat leaves it, as :func:`sail`.
+        Wind over the water at the leg's first point when the boat leaves it, as :func:`sail`.
+    motor_s : float
+        Time under engine on the leg, s.
+    heading, stw, c_u, c_v : float
+        Heading (rad), speed through the water (m/s) and current (m/s) at the leg's first point.
     """
     delta = length / EARTH_RADIUS_M
-    sp, tws, twd, twa, st = sail_point(t, 0.0, delta, x1, y1, z1, x2, y2, z2,
-                                       w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+    sp, tws, twd, twa, st, heading, stw, _, cu, cv = sail_point(t, 0.0, delta, x1, y1, z1, x2, y2, z2, env)
     if st != STATUS_OK:
-        return t, st, -1, -1, 0, 0, 0.0, tws, twd, twa
+        return t, st, -1, -1, 0, 0, 0.0, tws, twd, twa, 0.0, heading, stw, cu, cv
     first = label_of(twa)
     kind = manoeuvre_kind(label_in, first, tack_s, gybe_s)
     t += manoeuvre_time(label_in, first, tack_s, gybe_s)
@@ -462,17 +752,19 @@ def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack
     v = sp
     s = 0.0
     sail_s = 0.0
+    motor_s = 0.0
     while True:
         remaining = length - s
-        dl = min(remaining, piece_m, v * piece_s)
+        shortest = min(remaining, MIN_PIECE_M)
+        dl = max(min(remaining, piece_m, v * piece_s), shortest)
         for attempt in range(2):
             tm = t + 0.5 * dl / v
-            vm, _, _, wam, st = sail_point(tm, (s + 0.5 * dl) / length, delta, x1, y1, z1, x2, y2, z2,
-                                           w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+            vm, _, _, wam, st, _, _, motoring, _, _ = sail_point(tm, (s + 0.5 * dl) / length, delta,
+                                                                 x1, y1, z1, x2, y2, z2, env)
             if st != STATUS_OK:
-                return tm, st, first, prev, kind, inner, sail_s, tws, twd, twa
-            if attempt == 0 and dl > 1.5 * vm * piece_s:
-                dl = vm * piece_s
+                return tm, st, first, prev, kind, inner, sail_s, tws, twd, twa, motor_s, heading, stw, cu, cv
+            if attempt == 0 and dl > 1.5 * vm * piece_s and dl > shortest:
+                dl = max(vm * piece_s, shortest)
                 v = vm
                 continue
             break
@@ -482,12 +774,14 @@ def sail_leg(t, label_in, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, tack
             t += manoeuvre_time(prev, lab, tack_s, gybe_s)
         t += dl / vm
         sail_s += dl / vm
+        if motoring:
+            motor_s += dl / vm
         prev = lab
         v = vm
         if dl >= remaining or t > cutoff:
             break
         s += dl
-    return t, STATUS_OK, first, prev, kind, inner, sail_s, tws, twd, twa
+    return t, STATUS_OK, first, prev, kind, inner, sail_s, tws, twd, twa, motor_s, heading, stw, cu, cv
 
 
 @numba.njit(cache=_CACHE)
@@ -503,16 +797,14 @@ def edge_lengths(xyz, indptr, dst):
 
 
 @numba.njit(cache=_CACHE)
-def segment_time(t, lat1, lon1, lat2, lon2, piece_m, piece_s,
-                 w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
+def segment_time(t, lat1, lon1, lat2, lon2, piece_m, piece_s, env):
     """Seconds to sail one leg started at ``t`` (s since 1970) with :func:`sail_leg`, no manoeuvre; inf if unsailable."""
     x1, y1, z1 = unit_vector(lat1, lon1)
     x2, y2, z2 = unit_vector(lat2, lon2)
     length = chord_length(x1, y1, z1, x2, y2, z2)
     if length == 0.0:
         return 0.0
-    out = sail_leg(t, -1, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, 0.0, 0.0,
-                   w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
+    out = sail_leg(t, -1, x1, y1, z1, x2, y2, z2, length, piece_m, piece_s, 0.0, 0.0, env)
     if out[1] != STATUS_OK:
         return np.inf
     return out[0] - t
@@ -555,8 +847,7 @@ def polar_many(tws_ms, twa_rad, p_twa, p_tws, p_bsp):
 
 
 @numba.njit(cache=_CACHE)
-def sail_path(t0, xyz, length, piece_m, piece_s, tack_s, gybe_s,
-              w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp):
+def sail_path(t0, xyz, length, piece_m, piece_s, tack_s, gybe_s, env):
     """Sail a polyline leg by leg with :func:`sail_leg` (the search's physics).
 
     Parameters
@@ -571,14 +862,18 @@ def sail_path(t0, xyz, length, piece_m, piece_s, tack_s, gybe_s,
         Longest piece, m and s.
     tack_s, gybe_s : float
         Manoeuvre times, s.
+    env : tuple
+        Wind, polar, current and limits (:func:`sailing_env`).
 
     Returns
     -------
     start : ndarray, shape (s + 1,)
         Time the boat reaches each point, s since epoch (NaN after an unusable leg).
-    speed, tws, twd, twa : ndarray, shape (s,)
-        Per leg: mean boat speed under way (m/s), and the wind at the leg's first point when the
-        boat leaves it, as :func:`sail`.
+    legs : ndarray, shape (s, 9)
+        Per leg: mean speed over the ground under way (m/s); the wind over the water at the leg's
+        first point when the boat leaves it (TWS m/s, TWD rad, TWA rad, as :func:`sail`); the
+        heading (rad), speed through the water (m/s) and current (u, v, m/s) there; the time under
+        engine (s).
     kind : ndarray of int8, shape (s,)
         Manoeuvre of each leg (0 none, 1 tack, 2 gybe): the one before it, else the last one
         inside it (the wind crossing dead downwind).
@@ -589,31 +884,33 @@ def sail_path(t0, xyz, length, piece_m, piece_s, tack_s, gybe_s,
     """
     s = length.shape[0]
     start = np.full(s + 1, np.nan)
-    speed = np.full(s, np.nan)
-    tws = np.full(s, np.nan)
-    twd = np.full(s, np.nan)
-    twa = np.full(s, np.nan)
+    legs = np.full((s, 9), np.nan)
     kind = np.zeros(s, dtype=np.int8)
     status = np.zeros(s, dtype=np.int8)
     t = t0
     start[0] = t0
     prev = -1
     for q in range(s):
-        t_end, st, _, last, k0, k1, sail_s, ws, wd, wa = sail_leg(
+        t_end, st, _, last, k0, k1, sail_s, ws, wd, wa, motor_s, heading, stw, cu, cv = sail_leg(
             t, prev, xyz[q, 0], xyz[q, 1], xyz[q, 2], xyz[q + 1, 0], xyz[q + 1, 1], xyz[q + 1, 2], length[q],
-            piece_m, piece_s, tack_s, gybe_s, w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp)
-        tws[q] = ws
-        twd[q] = wd
-        twa[q] = wa
+            piece_m, piece_s, tack_s, gybe_s, env)
+        legs[q, 1] = ws
+        legs[q, 2] = wd
+        legs[q, 3] = wa
         status[q] = st
         if st != STATUS_OK:
-            return start, speed, tws, twd, twa, kind, status, t_end
-        speed[q] = length[q] / sail_s
+            return start, legs, kind, status, t_end
+        legs[q, 0] = length[q] / sail_s
+        legs[q, 4] = heading
+        legs[q, 5] = stw
+        legs[q, 6] = cu
+        legs[q, 7] = cv
+        legs[q, 8] = motor_s
         kind[q] = k0 if k0 != 0 else k1
         t = t_end
         start[q + 1] = t
         prev = last
-    return start, speed, tws, twd, twa, kind, status, np.nan
+    return start, legs, kind, status, np.nan
 
 
 # --------------------------------------------------------------------------- the search (one leg of the label-setting Dijkstra)
@@ -670,8 +967,7 @@ def heap_pop(hkey, hstate, pos, size):
 
 
 @numba.njit(cache=_CACHE)
-def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piece_s,
-                w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
+def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piece_s, env, tack_s, gybe_s,
                 dist, pred, hkey, hstate, pos, size, counts, h):
     """Relax the out-edges of node ``u`` entered with ``label`` (-1: no previous leg) at time ``t``.
 
@@ -683,9 +979,9 @@ def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piec
         d = dst[e]
         b = 4 * d  # no arrival later than the latest one of d's labels can improve any of them
         cutoff = max(max(dist[b], dist[b + 1]), max(dist[b + 2], dist[b + 3]))
-        a, status, _, last, _, _, _, _, _, _ = sail_leg(
-            t, label, x1, y1, z1, xyz[d, 0], xyz[d, 1], xyz[d, 2], length[e], piece_m, piece_s, tack_s, gybe_s,
-            w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, cutoff)
+        out = sail_leg(t, label, x1, y1, z1, xyz[d, 0], xyz[d, 1], xyz[d, 2], length[e], piece_m, piece_s,
+                       tack_s, gybe_s, env, cutoff)
+        a, status, last = out[0], out[1], out[3]
         if status != STATUS_OK:
             counts[status] += 1
             continue
@@ -698,8 +994,7 @@ def relax_edges(u, label, t, pred_value, indptr, dst, xyz, length, piece_m, piec
 
 
 @numba.njit(cache=_CACHE)
-def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
-                 w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
+def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s, env, tack_s, gybe_s,
                  src_node, src_label, src_time, target, settle_all, speed_bound):
     """One leg: earliest arrival over (node, label) states from the given sources (A*).
 
@@ -723,7 +1018,7 @@ def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
     pos = np.full(n_states, -1, dtype=np.int64)
     hkey = np.empty(n_states)
     hstate = np.empty(n_states, dtype=np.int64)
-    counts = np.zeros(5, dtype=np.int64)
+    counts = np.zeros(N_STATUS, dtype=np.int64)
     size = 0
     for q in range(src_node.shape[0]):
         if src_label[q] >= 0:
@@ -734,8 +1029,7 @@ def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
                 size = heap_update(hkey, hstate, pos, size, s, src_time[q] + h[src_node[q]])
         else:
             size = relax_edges(src_node[q], -1, src_time[q], -1 - q, indptr, dst, xyz, length, piece_m, piece_s,
-                               w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-                               dist, pred, hkey, hstate, pos, size, counts, h)
+                               env, tack_s, gybe_s, dist, pred, hkey, hstate, pos, size, counts, h)
     target_settled = 0
     while size > 0:
         s, _, size = heap_pop(hkey, hstate, pos, size)
@@ -748,6 +1042,5 @@ def dijkstra_leg(indptr, dst, xyz, length, piece_m, piece_s,
                 break
             continue
         size = relax_edges(u, s % 4, t, s, indptr, dst, xyz, length, piece_m, piece_s,
-                           w_lat, w_lon, w_time, w_u, w_v, w_global, p_twa, p_tws, p_bsp, tack_s, gybe_s,
-                           dist, pred, hkey, hstate, pos, size, counts, h)
+                           env, tack_s, gybe_s, dist, pred, hkey, hstate, pos, size, counts, h)
     return dist, pred, counts

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from sailopt.errors import ArgumentError, NoRouteError
+from sailopt.routing.conditions import SailingConditions
 from sailopt.routing.defaults import DEFAULT_NODES, MAX_NODES
 from sailopt.routing.land import LandMask
 from sailopt.routing.obstacles import Obstacles
@@ -75,9 +76,27 @@ CORRIDOR_WIDTH = 2.0
 FINE_RADIUS = 1.5
 """Corridor stages stop once the link radius is at most this × the wind grid's resolution."""
 
-WIDENING_REASONS = frozenset({"target enclosed", "no sailable sequence"})
+WIDENING_REASONS = frozenset({"target enclosed", "no sailable sequence", "current too strong"})
 """:class:`~sailopt.errors.NoRouteError` reasons for which a larger detour is tried: the
-roadmap's edges do not lead to the waypoint (or none of those that do can be sailed)."""
+roadmap's edges do not lead to the waypoint (or none of those that do can be sailed), and the
+reasons ``"blocked by ..."`` of the hard limits (:func:`widens`)."""
+
+
+def widens(error: NoRouteError) -> bool:
+    """Whether a larger detour may find the route ``error`` says the search could not.
+
+    Parameters
+    ----------
+    error : NoRouteError
+        The search's error.
+
+    Returns
+    -------
+    bool
+        True for the reasons of :data:`WIDENING_REASONS` and for a hard limit blocking the way.
+    """
+    reason = getattr(error, "reason", None) or ""
+    return reason in WIDENING_REASONS or reason.startswith("blocked by ")
 
 
 @dataclass(frozen=True)
@@ -255,6 +274,7 @@ def corridor_stages(
     land_margin_m: float,
     tack_time_s: float,
     gybe_time_s: float,
+    conditions: SailingConditions | None = None,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> PassageRoute:
     """Search the coarse roadmap, then each corridor round the route found (see the module notes).
@@ -274,7 +294,7 @@ def corridor_stages(
             progress("search", 0, 1)
         names = roadmap.graph.names
         route = fastest_route(roadmap.graph, wind, polar, depart_s, [names[k] for k in labels],
-                              tack_time_s, gybe_time_s)
+                              tack_time_s, gybe_time_s, conditions=conditions)
         return route, _time.perf_counter() - t0
 
     roadmap = coarse.roadmap
@@ -311,13 +331,14 @@ def route_passage(
     land_margin_m: float,
     tack_time_s: float,
     gybe_time_s: float,
+    conditions: SailingConditions | None = None,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> PassageRoute:
     """The least-time graph route of a passage: :func:`coarse_roadmap`, then :func:`corridor_stages`.
 
     Parameters are those of :func:`~sailopt.routing.planner.plan_route` (``depart_s`` in seconds
     since 1970). The coarse roadmap is built again with the next detour of :data:`DETOURS` while
-    its search fails for a reason of :data:`WIDENING_REASONS`.
+    its search fails for a reason that :func:`widens`.
 
     Raises
     ------
@@ -336,13 +357,13 @@ def route_passage(
                                 land_margin_m=land_margin_m, time=time, progress=progress)
         return corridor_stages(coarse, wind, polar, points, depart_s, seed=seed, obstacles=obstacles,
                                land_margin_m=land_margin_m, tack_time_s=tack_time_s, gybe_time_s=gybe_time_s,
-                               progress=progress)
+                               conditions=conditions, progress=progress)
 
     for detour in DETOURS[:-1]:
         try:
             return attempt(detour)
         except NoRouteError as error:
-            if error.reason not in WIDENING_REASONS:
+            if not widens(error):
                 raise
             _LOG.warning("no route with paths up to %.1f x each leg; widening the roadmap's region", 1 + detour)
     return attempt(DETOURS[-1])

@@ -17,10 +17,11 @@ from sailopt.routing.refine import RefineResult, refine_route
 from sailopt.routing.roadmap import Roadmap
 from sailopt.routing.route import Route
 from sailopt.timeutil import format_utc
+from sailopt.weather.windfield import to_epoch_seconds
 
 if TYPE_CHECKING:
     from sailopt.boat import Polar
-    from sailopt.weather import WindField
+    from sailopt.weather import CurrentField, WindField
 
 
 @dataclass(frozen=True)
@@ -106,14 +107,16 @@ def plan_route(
     depart : numpy.datetime64, str or float
         Departure time, UTC (ISO 8601 text or seconds since 1970).
     options : RoutingOptions, optional
-        Nodes, seed, tack and gybe times, obstacles, land margin, refinement
+        Nodes, seed, tack and gybe times, obstacles, land margin, refinement, and the sailing
+        conditions (currents, limits, efficiency, motoring)
         (default :class:`~sailopt.routing.options.RoutingOptions`).
     progress : callable, optional
         ``progress(stage, done, total)``: the roadmap build's stages, then ``"search"`` and
         ``"refine"``.
     **settings
-        Fields of :class:`~sailopt.routing.options.RoutingOptions` (``nodes=1500``, ...)
-        overriding those of ``options``.
+        Fields of :class:`~sailopt.routing.options.RoutingOptions` (``nodes=1500``, ...) or of
+        its :class:`~sailopt.routing.conditions.SailingConditions` (``currents=...``,
+        ``max_tws_kn=30``, ...) overriding those of ``options``.
 
     Returns
     -------
@@ -123,7 +126,7 @@ def plan_route(
     Raises
     ------
     OutOfDomainError
-        The departure is outside the forecast's time span.
+        The departure is outside the forecast's time span, or the currents' when they are not held.
     sailopt.errors.ArgumentError
         A setting out of its range or unknown (:class:`~sailopt.routing.options.RoutingOptions`).
     sailopt.routing.roadmap.InvalidPointError
@@ -131,14 +134,19 @@ def plan_route(
         area, or is the same as the point before it.
     NoRouteError
         No route exists (goal cut off even with the largest detour of
-        :data:`~sailopt.routing.passage.DETOURS`, too little wind, forecast too short).
+        :data:`~sailopt.routing.passage.DETOURS`, too little wind, forecast too short, a hard
+        limit or a current blocking the way: its ``reason`` names it).
     """
     options = routing_options(options, settings)
+    options.conditions.check_forecast(wind)
+    options.conditions.check_points(points)
     start_s = departure_seconds(wind, depart)
+    _check_currents_time(options.conditions.currents, start_s)
     t0 = _time.perf_counter()
     passage = route_passage(wind, polar, points, start_s, nodes=options.nodes, seed=options.seed,
                             obstacles=options.obstacles, land_margin_m=options.land_margin_m,
-                            tack_time_s=options.tack_time_s, gybe_time_s=options.gybe_time_s, progress=progress)
+                            tack_time_s=options.tack_time_s, gybe_time_s=options.gybe_time_s,
+                            conditions=options.conditions, progress=progress)
     graph_route = passage.route
     t2 = _time.perf_counter()
     refinement = None
@@ -158,6 +166,18 @@ def plan_route(
     )
 
 
+def _check_currents_time(currents: CurrentField | None, start_s: float) -> None:
+    """Raise when the departure is outside the currents' time span and they are not held."""
+    if currents is None or currents.hold:
+        return
+    first, last = currents.time_span
+    if not to_epoch_seconds(first) <= start_s <= to_epoch_seconds(last):
+        raise OutOfDomainError(
+            f"departure {format_utc(np.datetime64(int(start_s), 's'))} is outside the currents' time span "
+            f"({format_utc(first)} .. {format_utc(last)}); hold them (hold=True, --currents-hold) to use the "
+            "nearest time step")
+
+
 def refine_graph_route(graph_route: Route, wind: WindField, polar: Polar, options: RoutingOptions) -> RefineResult:
     """The continuous refinement of ``graph_route`` exactly as :func:`plan_route` applies it (the sweeps share it)."""
     return refine_route(
@@ -168,4 +188,5 @@ def refine_graph_route(graph_route: Route, wind: WindField, polar: Polar, option
         land_margin_m=options.land_margin_m,
         tack_time_s=options.tack_time_s,
         gybe_time_s=options.gybe_time_s,
+        conditions=options.conditions,
     )

@@ -18,9 +18,10 @@ Cost
     ``t_n``: the arrival time.
 Leg model (the route physics of :func:`sailopt.routing.kernels.sail_leg`, with smooth interpolants)
     Leg ``k`` (``P_k -> P_{k+1}``, great-circle length ``L_k``) is cut into ``m_k`` pieces of
-    equal length, :data:`PROGRAM_PIECES_PER_STEP` per forecast step of its time under way on the
-    starting route (the physics' own pieces, ``kernels.piece_limits``, on a leg the physics found
-    unsailable, and on every leg when the coarse program's result is not faster). Piece ``j``
+    equal length, :data:`PROGRAM_PIECES_PER_STEP` per forecast step (or step of the currents, when
+    shorter) of its time under way on the starting route (the physics' own pieces,
+    ``kernels.piece_limits``, on a leg the physics found unsailable, and on every leg when the
+    coarse program's result is not faster). Piece ``j``
     covers the fractions ``a_j .. b_j`` of the leg between the times ``tau_j`` and ``tau_{j+1}``
     (``tau_0 = t_k + f_k``, after the graph route's manoeuvre ``f_k`` at ``P_k``; the last one is
     ``t_{k+1}``). At the piece's middle
@@ -47,6 +48,47 @@ Constraints
       exact check below still finds land, the program is solved once more with 3x denser
       samples and twice the buffer.
 
+Sailing conditions
+------------------
+With ``conditions`` (:class:`~sailopt.routing.conditions.SailingConditions`, whose module notes
+hold the conventions) every exact sailing and the fine-step check take them as given, and the
+program models them as the route physics does:
+
+* **Polar**: the boat's, ``conditions.boat_polar(polar)`` (efficiency applied).
+* **Currents**: a cubic B-spline of the current over the program's box and span
+  (:func:`current_interpolant`) is subtracted from the wind: the polar is read in the wind over
+  the water. Each piece gets a variable drift angle ``d`` (heading = course + ``d``, within
+  ±90°) held by the current triangle ``s sin d + b = 0`` as an equality; its speed over the
+  ground ``s cos d + a`` makes good its length in its duration and stays above
+  :data:`SOG_MIN_MS`; the no-go margins are those of the heading. The starting drift angles are
+  the triangle's roots at the starting route (scanned and bisected: :func:`_start_drift`).
+  Measured against the alternative of unrolling fixed-point steps ``d <- asin(-b / s(c + d))``
+  in every piece: three steps are within 1e-6 of the root (relative speed over the ground,
+  median of random cases) but 10-100% off where the cross current exceeds half the boat speed
+  near the beat angle (the robotic boat), and on upwind test passages in a 0.6 m/s cross
+  current their program promised 5-6% more than the physics then gave (the variable's: 0.04-1.1%),
+  and their refined routes were 5% slower.
+* **Currents without data** (land, gaps, off the grid, out of the span and not held) are still
+  water in the spline. With the field's ``nan_as_zero`` that is the physics' own rule; without
+  it the physics cannot sail there, so a refined route that goes there is refused by the exact
+  check (the refinement then keeps the graph route or an earlier accepted result). A held field
+  (``hold``) is constant beyond its span, as in the physics.
+* **Limits**: ``max_lat`` and ``min_lat`` bound the waypoints' boxes (inside by a piece's
+  great-circle bulge, :func:`_lat_inset`, so the leg's middles obey them too);
+  ``max_tws_kn`` bounds the wind over the water at every piece's middle and end, and
+  ``max_gust_kn`` and ``max_wave_m`` bound B-splines of the forecast's ``gust`` and
+  ``wave_height`` there (missing values as 0: they break no limit, as in the physics), each
+  :data:`LIMIT_INSET` inside the limit (the physics samples every few minutes: a leg ending at
+  the limit would cross it in its great-circle bulge). As with the no-go margins, a violation
+  at the starting route may stay, never grow.
+* **Motoring**: the speed through the water switches smoothly (a logistic in the polar's speed,
+  :data:`MOTOR_BLEND_KN` wide) from the polar's to ``motor_speed_kn`` below ``motor_below_kn``.
+  The no-go margins stay those of sailing (a piece the starting route motors in the no-go zone
+  may stay there, not go deeper); the exact physics, which motors anywhere, has the last word.
+* Without currents, wind, gust or wave limits and engine (``conditions`` None or
+  ``SailingConditions()``, or only an efficiency or latitude limits) the program is the
+  still-water one above, expression for expression.
+
 Dropping the graph's excursions
 -------------------------------
 The program keeps the graph route's tack and gybe structure, but a roadmap route often has
@@ -71,7 +113,7 @@ The refined route may therefore have fewer manoeuvres than the graph route, neve
 Acceptance
 ----------
 The solver's last iterate is sailed by :func:`sailopt.routing.evaluate.evaluate_path` (the
-search's physics, with ``max_piece_m``) and every leg is checked with
+search's physics, with ``max_piece_m`` and the sailing conditions) and every leg is checked with
 :meth:`LandMask.segments_on_land` (exact on the land raster, as the roadmap's edges are) and
 :meth:`Obstacles.segments_blocked`. It replaces the graph route only when it is valid, faster
 in that physics, and faster in the independent fine-step check
@@ -95,9 +137,10 @@ from scipy.interpolate import make_interp_spline
 from scipy.ndimage import distance_transform_edt, gaussian_filter
 
 from sailopt.errors import ArgumentError, ArgumentTypeError, NoRouteError
-from sailopt.geo import distance_m, distance_m_casadi, intermediate_points, leg_point_casadi
+from sailopt.geo import EARTH_RADIUS_M, distance_m, distance_m_casadi, intermediate_points, leg_point_casadi
+from sailopt.routing.conditions import STILL_WATER, SailingConditions
 from sailopt.routing.evaluate import check_manoeuvre_times, evaluate_path
-from sailopt.routing.kernels import piece_limits
+from sailopt.routing.kernels import STATUS_CURRENT_TIME, STATUS_NO_CURRENT, piece_limits
 from sailopt.routing.land import GLOBE_STEP_DEG, M_PER_DEG_LAT, LandMask
 from sailopt.routing.obstacles import Obstacles
 from sailopt.routing.route import Route
@@ -107,7 +150,7 @@ from sailopt.weather.windfield import to_epoch_seconds
 
 if TYPE_CHECKING:
     from sailopt.boat import Polar
-    from sailopt.weather import WindField
+    from sailopt.weather import CurrentField, WindField
 
 _LOG = logging.getLogger(__name__)
 
@@ -326,7 +369,13 @@ def wind_interpolant(wind: Any, t0_s: float, t1_s: float, box: tuple[float, floa
     domain : tuple of float
         ``(t_h_max, lat_min, lat_max, lon_min, lon_max)``: the covered span and box.
     """
+    return _grid_interpolant(wind, (wind.u, wind.v), "sailopt_wind", t0_s, t1_s, box)
 
+
+def _grid_interpolant(wind: Any, arrays: tuple[Any, ...], name: str, t0_s: float, t1_s: float,
+                      box: tuple[float, float, float, float], *, nan_as_zero: bool = False) -> Any:
+    """A cubic B-spline of grids of the forecast's shape (``arrays``, one component each) cropped as
+    :func:`wind_interpolant` crops the wind; NaN cells of the crop are 0 with ``nan_as_zero``."""
     w_time = to_epoch_seconds(wind.time)
     if w_time.size < 2:
         raise _Rejected("the forecast has a single valid time")
@@ -337,7 +386,10 @@ def wind_interpolant(wind: Any, t0_s: float, t1_s: float, box: tuple[float, floa
     j0 = int(np.clip(math.floor((lat_min - wind.lat[0]) / dlat), 0, wind.lat.size - 2))
     j1 = int(np.clip(math.ceil((lat_max - wind.lat[0]) / dlat), j0 + 1, wind.lat.size - 1))
     # grid columns in the box's convention: lon = wind.lon[0] + i * dlon + 360 * m
-    shift = 360.0 * math.floor((lon_min - wind.lon[0]) / 360.0)
+    if wind.is_global:
+        shift = 360.0 * math.floor((lon_min - wind.lon[0]) / 360.0)
+    else:  # the turn nearest the box: a box reaching west of the first column is not a turn away
+        shift = 360.0 * round((0.5 * (lon_min + lon_max) - 0.5 * (wind.lon[0] + wind.lon[-1])) / 360.0)
     i0 = math.floor((lon_min - wind.lon[0] - shift) / dlon)
     i1 = math.ceil((lon_max - wind.lon[0] - shift) / dlon)
     if wind.is_global:
@@ -350,15 +402,94 @@ def wind_interpolant(wind: Any, t0_s: float, t1_s: float, box: tuple[float, floa
         lon_axis = wind.lon[cols] + shift
     t_axis = (w_time[k0 : k1 + 1] - t0_s) / 3600.0
     lat_axis = np.asarray(wind.lat[j0 : j1 + 1], dtype=float)
-    uv = np.stack(
-        [np.asarray(c, dtype=float)[k0 : k1 + 1, j0 : j1 + 1][:, :, cols] for c in (wind.u, wind.v)], axis=-1
+    values = np.stack(
+        [np.asarray(c, dtype=float)[k0 : k1 + 1, j0 : j1 + 1][:, :, cols] for c in arrays], axis=-1
     )
-    t_axis, uv = _refine_axis(t_axis, uv, 0, WIND_SPLINE_KNOTS[0])
-    lat_axis, uv = _refine_axis(lat_axis, uv, 1, WIND_SPLINE_KNOTS[1])
-    lon_axis, uv = _refine_axis(np.asarray(lon_axis, dtype=float), uv, 2, WIND_SPLINE_KNOTS[2])
-    fn = _bspline("sailopt_wind", [t_axis, lat_axis, lon_axis], uv)
+    if nan_as_zero:
+        values = np.nan_to_num(values, nan=0.0)
+    t_axis, values = _refine_axis(t_axis, values, 0, WIND_SPLINE_KNOTS[0])
+    lat_axis, values = _refine_axis(lat_axis, values, 1, WIND_SPLINE_KNOTS[1])
+    lon_axis, values = _refine_axis(np.asarray(lon_axis, dtype=float), values, 2, WIND_SPLINE_KNOTS[2])
+    fn = _bspline(name, [t_axis, lat_axis, lon_axis], values)
     domain = (float(t_axis[-1]), float(lat_axis[0]), float(lat_axis[-1]), float(lon_axis[0]), float(lon_axis[-1]))
     return fn, domain
+
+
+CURRENT_SPLINE_MAX_NODES = 256
+"""Most grid nodes per axis of the program's current spline; a finer current grid (HF radar)
+over a large box is subsampled to this many (every k-th node)."""
+
+
+def current_interpolant(currents: CurrentField, t0_s: float, t1_s: float,
+                        box: tuple[float, float, float, float]) -> tuple[Any, int]:
+    """A cubic B-spline of the surface current over a time span and a box, as a CasADi Function.
+
+    The spline goes through the current at the field's own grid nodes around the box (one node
+    beyond it, within the grid; every k-th node when more than :data:`CURRENT_SPLINE_MAX_NODES`
+    per axis would be needed) and at its valid times within the span and the span's two ends,
+    interpolated in time as :func:`wind_interpolant` does. The nodes are sampled with
+    :meth:`CurrentField.sample` and the field's own ``hold``; nodes without data (land, gaps:
+    either component NaN, as the route physics reads them; outside its time span when it is not
+    held) are taken as still water, and so is everything beyond the grid (the spline is zero
+    there). With ``nan_as_zero`` that is the rule of the route physics; without it the physics
+    cannot sail there, and a refined route that goes there is refused by the exact check.
+
+    Parameters
+    ----------
+    currents : sailopt.weather.CurrentField
+        Surface current.
+    t0_s, t1_s : float
+        Time span to cover, s since 1970-01-01T00:00Z.
+    box : tuple of float
+        ``(lat_min, lat_max, lon_min, lon_max)`` to cover, degrees, longitudes continuous in any
+        convention.
+
+    Returns
+    -------
+    fn : casadi.Function
+        ``fn([t_h, lat_deg, lon_deg]) -> [u, v]`` (m/s, eastward and northward), ``t_h`` in hours
+        after ``t0_s``, ``lon_deg`` in the convention of ``box``. Zero outside the nodes.
+    gaps : int
+        Nodes (times x latitudes x longitudes) without data (either component NaN, or outside the
+        field's span when it is not held), taken as still water.
+    """
+    lat_min, lat_max, lon_min, lon_max = box
+    c_lat, c_lon = np.asarray(currents.lat, dtype=float), np.asarray(currents.lon, dtype=float)
+    dlat = float(c_lat[1] - c_lat[0]) if c_lat.size > 1 else float(currents.resolution_deg)
+    dlon = float(c_lon[1] - c_lon[0]) if c_lon.size > 1 else float(currents.resolution_deg)
+
+    def nodes(axis: np.ndarray, step: float, low: float, high: float, periodic: bool) -> np.ndarray:
+        """The grid's own values ``axis[k]`` (past its end ``+ 360`` per turn when ``periodic``) one node
+        beyond ``low..high``; within the grid unless periodic (nodes beyond it would read as still
+        water and bend the spline inside it)."""
+        k0, k1 = math.floor((low - axis[0]) / step) - 1, math.ceil((high - axis[0]) / step) + 1
+        if not periodic:
+            k0, k1 = max(k0, 0), min(k1, axis.size - 1)
+        stride = max(1, math.ceil((k1 - k0 + 1) / CURRENT_SPLINE_MAX_NODES))
+        ks = np.arange(k0, k1 + 1, stride)
+        if ks.size and ks[-1] != k1:
+            ks = np.append(ks, k1)
+        return axis[ks % axis.size] + 360.0 * (ks // axis.size)
+
+    lat_axis = nodes(c_lat, dlat, lat_min, lat_max, False)
+    # the grid's columns in the box's convention (the turn nearest the box, as for the wind)
+    periodic = bool(currents._grid.is_global)
+    shift = 0.0 if periodic else 360.0 * round((0.5 * (lon_min + lon_max) - 0.5 * (c_lon[0] + c_lon[-1])) / 360.0)
+    lon_axis = nodes(c_lon + shift, dlon, lon_min, lon_max, periodic)
+    if lat_axis.size < 2 or lon_axis.size < 2:  # the box misses the grid: still water (or no data) throughout
+        return _bspline("sailopt_current", [np.arange(4.0), np.arange(4.0), np.arange(4.0)], np.zeros((4, 4, 4, 2))), 0
+    t1_s = max(float(t1_s), float(t0_s) + 3600.0)
+    c_time = to_epoch_seconds(currents.time)
+    times = np.concatenate([[t0_s], c_time[(c_time > t0_s) & (c_time < t1_s)], [t1_s]])
+    sample = currents.sample(times[:, None, None], lat_axis[None, :, None], lon_axis[None, None, :], mask=True,
+                             nan_as_zero=False)
+    values = np.stack([sample.u, sample.v], axis=-1)
+    missing = np.isnan(values).any(axis=-1)  # a node missing either component has no current (as in the physics)
+    values[missing] = 0.0
+    t_axis, values = _refine_axis((times - t0_s) / 3600.0, values, 0, WIND_SPLINE_KNOTS[0])
+    lat_axis, values = _refine_axis(lat_axis, values, 1)
+    lon_axis, values = _refine_axis(lon_axis, values, 2)
+    return _bspline("sailopt_current", [t_axis, lat_axis, lon_axis], values), int(missing.sum())
 
 
 def _polar_rows(polar: Any, tws_kn: np.ndarray) -> np.ndarray:
@@ -496,6 +627,7 @@ def refine_route(
     sample_step_m: float = 2000.0,
     max_wall_time_s: float = 120.0,
     drop_excursions: bool = True,
+    conditions: SailingConditions | None = None,
 ) -> RefineResult:
     """Polish a graph route into a locally optimal continuous route, and keep the better of the two.
 
@@ -542,6 +674,10 @@ def refine_route(
         times 0 there is nothing to save); False
         keeps the graph route's tack sides, so its number of manoeuvres (a gybe becomes a tack
         when the refined legs round it sail upwind).
+    conditions : SailingConditions, optional
+        Currents, hard limits, polar efficiency and motoring, those the graph route was searched
+        with (default: still water, none of them). The program models them (module notes,
+        "Sailing conditions"); every exact sailing and the fine-step check use them as given.
 
     Returns
     -------
@@ -552,8 +688,15 @@ def refine_route(
     Raises
     ------
     sailopt.errors.ArgumentError
-        Malformed settings (negative margins or times, non-positive lengths); a ``ValueError``.
+        Malformed settings (negative margins or times, non-positive lengths), or a gust or wave
+        limit for a forecast without gusts or waves; a ``ValueError``.
+    sailopt.errors.ArgumentTypeError
+        ``conditions`` not a ``SailingConditions`` or None.
     """
+    if conditions is not None and not isinstance(conditions, SailingConditions):
+        raise ArgumentTypeError(f"conditions must be a SailingConditions or None, got {type(conditions).__name__}")
+    cond = STILL_WATER if conditions is None else conditions
+    cond.check_forecast(wind)
     tack_s, gybe_s = check_manoeuvre_times(tack_time_s, gybe_time_s)
     if not (math.isfinite(land_margin_m) and land_margin_m >= 0):
         raise ArgumentError(f"land_margin_m must be a finite number >= 0, got {land_margin_m!r}")
@@ -574,11 +717,12 @@ def refine_route(
 
     began = _time.perf_counter()
     graph_s = route.duration_s
-    graph_check = sail_check(route.lat, route.lon, wind, polar, route.time[0], tack_time_s=tack_s, gybe_time_s=gybe_s)
+    graph_check = sail_check(route.lat, route.lon, wind, polar, route.time[0], tack_time_s=tack_s, gybe_time_s=gybe_s,
+                             conditions=cond)
     graph_check_s = graph_check.duration_s if graph_check.sailable else math.inf
     settings = _Settings(tack_s, gybe_s, float(land_margin_m), int(max_iter), piece, radius,
-                         float(sample_step_m), float(max_wall_time_s), _program_piece_s(wind), piece_limits(wind, piece)[1],
-                         graph_check_s)
+                         float(sample_step_m), float(max_wall_time_s), _program_piece_s(wind, cond.currents),
+                         piece_limits(wind, piece)[1], graph_check_s, conditions=cond)
     stats: dict[str, Any] = {"check_graph_s": graph_check_s}
     refined: Route | None = None
     try:
@@ -636,8 +780,8 @@ class _Settings:
     (s), land margin ``margin_m``, IPOPT's ``max_iter`` and ``max_wall_time_s``, the longest leg
     ``piece_m`` and trust radius ``radius_m`` (m), the land sample spacing ``sample_step_m`` (m), the
     program's and the physics' piece durations ``piece_s``, ``dense_piece_s`` (s), the graph route's
-    fine-step time ``graph_check_s`` (s), the land buffer's ``buffer_scale`` and the legs cut like the
-    physics, ``dense_legs``."""
+    fine-step time ``graph_check_s`` (s), the land buffer's ``buffer_scale``, the legs cut like the
+    physics, ``dense_legs``, and the sailing ``conditions``."""
 
     tack_s: float
     gybe_s: float
@@ -652,6 +796,7 @@ class _Settings:
     graph_check_s: float = math.inf
     buffer_scale: float = 1.0
     dense_legs: frozenset[int] = frozenset()
+    conditions: SailingConditions = STILL_WATER
 
 
 def _solve(
@@ -703,7 +848,8 @@ def _split_long_legs(route: Route, wind: Any, polar: Any, cfg: _Settings) -> Rou
     new_lat, new_lon = np.append(new_lat, lat[-1]), np.append(new_lon, lon[-1])
     first = np.concatenate([[0], np.cumsum(count)])
     via = tuple(int(first[k]) for k in route.via_index)
-    return evaluate_path(new_lat, new_lon, wind, polar, route.time[0], cfg.tack_s, cfg.gybe_s, via_index=via)
+    return evaluate_path(new_lat, new_lon, wind, polar, route.time[0], cfg.tack_s, cfg.gybe_s, via_index=via,
+                         conditions=cfg.conditions)
 
 
 def _unwrapped(lon: np.ndarray) -> np.ndarray:
@@ -801,7 +947,7 @@ def _collapsed(
             tries += 1
             try:
                 sailed = evaluate_path(*moved, wind, polar, route.time[0], cfg.tack_s, cfg.gybe_s, cfg.piece_m,
-                                       via_index=current.via_index)
+                                       via_index=current.via_index, conditions=cfg.conditions)
             except (NoRouteError, ValueError):
                 continue
             if sailed.duration_s < current.duration_s and clear(*moved):
@@ -896,7 +1042,7 @@ def _drop_manoeuvres(
                 continue
             try:  # the moved polyline, sailed exactly: its sides, manoeuvres and times start the program
                 cand_start = evaluate_path(*moved, wind, polar, route.time[0], cfg.tack_s, cfg.gybe_s, cfg.piece_m,
-                                           via_index=best.via_index)
+                                           via_index=best.via_index, conditions=cfg.conditions)
             except (NoRouteError, ValueError) as exc:
                 _LOG.debug("dropping legs %d..%d: the moved polyline cannot be sailed: %s", a, b, exc)
                 screened += 1
@@ -964,7 +1110,8 @@ class _Area:
     ``lat_lo[k]..lat_hi[k]``, ``lon_lo[k]..lon_hi[k]`` (degrees, a box that holds its start);
     ``wind_fn`` is the wind spline (:func:`wind_interpolant`) and ``t_end_h`` the end of the
     forecast it covers (h after departure); ``land`` the land the result is checked on (None: open
-    water).
+    water); ``model`` what the pieces take from the sailing conditions (None: still water, no
+    limit on the wind, waves or gusts, no engine).
     """
 
     fixed: np.ndarray
@@ -977,6 +1124,7 @@ class _Area:
     wind_fn: Any
     t_end_h: float
     land: LandMask | None
+    model: _PieceModel | None = None
 
     @property
     def free(self) -> np.ndarray:
@@ -1001,7 +1149,9 @@ def _program_area(route: Route, start: Route, wind: Any, land: LandMask | Litera
     Each free waypoint of ``start`` may move ``cfg.radius_m`` (m) either way in latitude and
     longitude; the boxes are cut to the wind spline's grid (which covers them, over the time
     the passage can take: 1.5 times the slower of ``route`` and ``start``, plus 6 h, from
-    ``t_depart``, s since 1970) and to the land raster.
+    ``t_depart``, s since 1970), to the land raster and to ``max_lat`` and ``min_lat``
+    (:func:`_lat_inset` inside them). The splines of the currents, gusts and wave heights the
+    conditions need cover the same box and span (:func:`_piece_model`).
     """
     fixed = _fixed_waypoints(start)
     lat0 = np.asarray(start.lat, dtype=float)
@@ -1020,13 +1170,47 @@ def _program_area(route: Route, start: Route, wind: Any, land: LandMask | Litera
     lat_hi = np.minimum(lat0 + half_lat, w_lat1 - inset_lat)
     lon_lo = np.maximum(lon0 - half_lon, w_lon0 + inset_lon)
     lon_hi = np.minimum(lon0 + half_lon, w_lon1 - inset_lon)
+    cond = cfg.conditions
+    if cond.max_lat is not None:
+        lat_hi = np.minimum(lat_hi, cond.max_lat - _lat_inset(cond.max_lat, cfg.piece_m))
+    if cond.min_lat is not None:
+        lat_lo = np.maximum(lat_lo, cond.min_lat + _lat_inset(cond.min_lat, cfg.piece_m))
     exact_land = _land_mask(land, box, cfg.margin_m)
     if exact_land is not None:
         lat_lo, lat_hi, lon_lo, lon_hi = _inside_raster(exact_land, lon0, lat_lo, lat_hi, lon_lo, lon_hi)
     lat_lo, lat_hi = np.minimum(lat_lo, lat0), np.maximum(lat_hi, lat0)
     lon_lo, lon_hi = np.minimum(lon_lo, lon0), np.maximum(lon_hi, lon0)
     t_end_h = min(t_max_h, (float(w_time[-1]) - t_depart) / 3600.0)
-    return _Area(fixed, lat0, lon0, lat_lo, lat_hi, lon_lo, lon_hi, wind_fn, t_end_h, exact_land)
+    model = _piece_model(wind, cond, t_depart, t_depart + span_h * 3600, box)
+    return _Area(fixed, lat0, lon0, lat_lo, lat_hi, lon_lo, lon_hi, wind_fn, t_end_h, exact_land, model)
+
+
+def _lat_inset(lat_deg: float, piece_m: float) -> float:
+    """How far inside a latitude limit (degrees) the program keeps its waypoints: a great-circle leg of
+    ``piece_m`` (m) between two points at ``lat_deg`` bulges poleward by ``piece_m^2 tan(lat) / (8 R)``
+    at its middle (12 m for 28 km at 45°), where the physics samples it; plus 1e-6° for IPOPT's
+    bound relaxation."""
+    bulge_m = piece_m ** 2 * math.tan(math.radians(min(abs(lat_deg), 89.0))) / (8.0 * EARTH_RADIUS_M)
+    return 1e-6 + bulge_m / M_PER_DEG_LAT
+
+
+def _piece_model(wind: Any, cond: SailingConditions, t0_s: float, t1_s: float,
+                 box: tuple[float, float, float, float]) -> _PieceModel | None:
+    """The pieces' view of the conditions over ``box`` and ``t0_s..t1_s`` (s since 1970), None when
+    the program is the still-water one (no current, no wind, gust or wave limit, no engine; the
+    latitude limits are bounds of the boxes). Gusts and wave heights missing (NaN) are 0 there:
+    they break no limit, as in the physics."""
+    if cond.currents is None and cond.max_tws_kn is None and cond.max_gust_kn is None and cond.max_wave_m is None \
+            and not cond.motoring:
+        return None
+    current_fn = None if cond.currents is None else current_interpolant(cond.currents, t0_s, t1_s, box)[0]
+    gust_fn = wave_fn = None
+    if cond.max_gust_kn is not None:
+        gust_fn = _grid_interpolant(wind, (wind.gust,), "sailopt_gust", t0_s, t1_s, box, nan_as_zero=True)[0]
+    if cond.max_wave_m is not None:
+        wave_fn = _grid_interpolant(wind, (wind.wave_height,), "sailopt_wave", t0_s, t1_s, box, nan_as_zero=True)[0]
+    return _PieceModel(current_fn, gust_fn, wave_fn, cond.max_tws_kn, cond.max_gust_kn, cond.max_wave_m,
+                       cond.motor_below_kn, cond.motor_speed_kn)
 
 
 def _inside_raster(land: LandMask, lon0: np.ndarray, lat_lo: np.ndarray, lat_hi: np.ndarray, lon_lo: np.ndarray,
@@ -1049,7 +1233,10 @@ class _Program:
     one is the cost). ``lat``, ``lon`` are every waypoint as a row of expressions (degrees);
     ``margins`` the pieces' scaled margins to the beat and to the run angle (2 x pieces); ``g``,
     ``lbg``, ``ubg`` the constraint blocks (piece dynamics, beat margins, run margins, leg
-    lengths) and their bounds; ``pieces`` the cut of the legs.
+    lengths, then the sailing conditions' blocks of :func:`_conditions_piece`, one row per
+    piece each) and their bounds; ``pieces`` the cut of the legs. With currents, ``n_drift``
+    drift angles (one per piece, over 90°, in [-1, 1]) follow the longitudes among the
+    variables, and the first conditions' block is the current triangle (an equality).
     """
 
     x: Any
@@ -1063,6 +1250,7 @@ class _Program:
     g: list[Any]
     lbg: list[np.ndarray]
     ubg: list[np.ndarray]
+    n_drift: int = 0
 
     @property
     def n_times(self) -> int:
@@ -1074,31 +1262,36 @@ def _program(start: Route, area: _Area, polar: Any, cfg: _Settings) -> _Program:
     """The program's variables, and its piece dynamics, no-go zone and leg length constraints.
 
     The pieces of the legs follow ``start``'s time under way (:func:`_pieces`), their manoeuvre
-    times its manoeuvres (``cfg.tack_s``, ``cfg.gybe_s``, s) and their tack sides its tacks.
+    times its manoeuvres (``cfg.tack_s``, ``cfg.gybe_s``, s) and their tack sides its tacks. The polar
+    is the boat's (``cfg.conditions.boat_polar``); with a piece model (``area.model``) the pieces'
+    further rows (speed over the ground, limits) follow the leg lengths, one block each.
     """
     import casadi as ca
 
-    speed_fn, beat_fn, run_fn = polar_interpolant(polar)
+    speed_fn, beat_fn, run_fn = polar_interpolant(cfg.conditions.boat_polar(polar))
     pieces = _pieces(start, cfg)
-    piece_fn, length_fn = _piece_functions(area.wind_fn, speed_fn, beat_fn, run_fn, cfg.piece_m)
+    piece_fn, length_fn = _piece_functions(area.wind_fn, speed_fn, beat_fn, run_fn, cfg.piece_m, area.model)
     n, free = start.n_waypoints, area.free
     s_lat = np.maximum(area.lat_hi[free] - area.lat_lo[free], 1e-9)
     s_lon = np.maximum(area.lon_hi[free] - area.lon_lo[free], 1e-9)
     duration_h = start.duration_s / 3600.0
     n_inner = int(np.sum(pieces.count - 1))
-    xv = ca.MX.sym("x", 2 * free.size + n_inner + n - 1)
+    n_drift = 0 if area.model is None else area.model.drift_variables * pieces.leg.size
+    xv = ca.MX.sym("x", 2 * free.size + n_drift + n_inner + n - 1)
     lat_e = [ca.MX(float(v)) for v in area.lat0]
     lon_e = [ca.MX(float(v)) for v in area.lon0]
     for q, k in enumerate(free):
         lat_e[k] = area.lat_lo[k] + s_lat[q] * xv[q]
         lon_e[k] = area.lon_lo[k] + s_lon[q] * xv[free.size + q]
     lat_m, lon_m = ca.horzcat(*lat_e), ca.horzcat(*lon_e)
-    tau_a, tau_b = _piece_times(start, pieces, xv, 2 * free.size, duration_h, cfg)
+    tau_a, tau_b = _piece_times(start, pieces, xv, 2 * free.size + n_drift, duration_h, cfg)
     side = np.where(start.tack[:-1] >= 0, 1.0, -1.0)
     leg_of = pieces.leg.tolist()
     args = ca.vertcat(lat_m[0, leg_of], lon_m[0, leg_of], lat_m[0, [k + 1 for k in leg_of]],
                       lon_m[0, [k + 1 for k in leg_of]], ca.DM(pieces.frac_a).T, ca.DM(pieces.frac_b).T,
                       ca.horzcat(*tau_a), ca.horzcat(*tau_b), ca.DM(side[pieces.leg]).T)
+    if n_drift:  # drift angles, scaled to [-1, 1] over +-90 degrees
+        args = ca.vertcat(args, 0.5 * math.pi * xv[2 * free.size : 2 * free.size + n_drift].T)
     out = piece_fn.map(pieces.leg.size)(args)
     lengths = length_fn.map(n - 1)(ca.vertcat(lat_m[:-1], lon_m[:-1], lat_m[1:], lon_m[1:]))
     n_p = pieces.leg.size
@@ -1106,7 +1299,11 @@ def _program(start: Route, area: _Area, polar: Any, cfg: _Settings) -> _Program:
     lbg = [np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.full(n - 1, _MIN_LEG_M / cfg.piece_m)]
     ubg = [np.zeros(n_p), np.full(n_p, np.inf), np.full(n_p, np.inf), np.full(n - 1, 1.0 - _PIECE_SLACK)]
     margins = ca.vertcat(ca.vec(out[1, :]), ca.vec(out[2, :]))
-    return _Program(xv, lat_m, lon_m, s_lat, s_lon, duration_h, pieces, margins, g, lbg, ubg)
+    for row in range(3, 3 + (0 if area.model is None else area.model.extra_rows)):
+        g.append(ca.vec(out[row, :]))
+        lbg.append(np.zeros(n_p))
+        ubg.append(np.zeros(n_p) if n_drift and row == 3 else np.full(n_p, np.inf))  # the triangle: = 0
+    return _Program(xv, lat_m, lon_m, s_lat, s_lon, duration_h, pieces, margins, g, lbg, ubg, n_drift)
 
 
 def _piece_times(start: Route, pieces: _Pieces, xv: Any, first: int, duration_h: float,
@@ -1192,14 +1389,70 @@ def _clearance(program: _Program, area: _Area, obstacles: Obstacles | None, cfg:
 
 
 def _initial_guess(program: _Program, area: _Area, start: Route) -> np.ndarray:
-    """The variables at ``start`` (its waypoints, its pieces' inner times and its waypoints' times), scaled."""
+    """The variables at ``start`` (its waypoints, the drift angles solving the triangle there, its pieces'
+    inner times and its waypoints' times), scaled."""
     free = area.free
-    return np.concatenate([
+    x0 = np.concatenate([
         (area.lat0[free] - area.lat_lo[free]) / program.s_lat,
         (area.lon0[free] - area.lon_lo[free]) / program.s_lon,
+        np.zeros(program.n_drift),
         program.pieces.inner_times_h / program.duration_h,
         np.asarray(start.elapsed_s[1:], dtype=float) / 3600.0 / program.duration_h,
     ])
+    if program.n_drift:
+        x0[2 * free.size : 2 * free.size + program.n_drift] = _start_drift(program, x0, 2 * free.size) / (0.5 * math.pi)
+    return x0
+
+
+DRIFT_SCAN_DEG = 1.0
+"""Step of the scan for the starting drift angles, degrees (as the route physics' ``kernels.drift_angle``)."""
+
+
+def _start_drift(program: _Program, x0: np.ndarray, first: int) -> np.ndarray:
+    """Drift angles (rad) solving the program's current triangle at ``x0`` (its drift block from ``first`` ignored).
+
+    For every piece, the root of ``s(c + d) sin d + b`` closest to 0: scanned outward from 0 in
+    steps of :data:`DRIFT_SCAN_DEG` on the side opposing the cross current ``b`` up to 90°, then
+    bisected; the scan's smallest residual where there is no root (the start cannot hold its
+    course there in the program's smooth polar; the solver moves it).
+    """
+    import casadi as ca
+
+    triangle = ca.Function("sailopt_triangle", [program.x], [program.g[4]])
+    n = program.n_drift
+    x = x0.copy()
+
+    def residual(d: np.ndarray) -> np.ndarray:
+        x[first : first + n] = d / (0.5 * math.pi)
+        return np.asarray(triangle(x)).ravel()
+
+    cross = residual(np.zeros(n))  # = b, the current to the right of the course
+    sign = np.where(cross > 0, -1.0, 1.0)
+    lo, f_lo = np.zeros(n), cross.copy()
+    hi = np.full(n, np.nan)
+    best, best_f = np.zeros(n), np.abs(cross)
+    for k in range(1, math.ceil(90.0 / DRIFT_SCAN_DEG) + 1):
+        scanning = np.isnan(hi) & (cross != 0)
+        if not scanning.any():
+            break
+        d = sign * math.radians(min(k * DRIFT_SCAN_DEG, 90.0))
+        f = residual(np.where(scanning, d, lo))
+        closer = scanning & (np.abs(f) < best_f)
+        best[closer], best_f[closer] = d[closer], np.abs(f[closer])
+        crossed = scanning & ((f > 0) != (f_lo > 0))
+        hi[crossed] = d[crossed]
+        keep = scanning & ~crossed
+        lo[keep], f_lo[keep] = d[keep], f[keep]
+    found = ~np.isnan(hi)
+    hi = np.where(found, hi, lo)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        f = residual(np.where(found, mid, lo))
+        same = (f > 0) == (f_lo > 0)
+        lo = np.where(found & same, mid, lo)
+        f_lo = np.where(found & same, f, f_lo)
+        hi = np.where(found & ~same, mid, hi)
+    return np.where(cross == 0, 0.0, np.where(found, 0.5 * (lo + hi), best))
 
 
 def _solve_program(program: _Program, clearance: _Constraints | None, area: _Area, start: Route, cfg: _Settings,
@@ -1215,8 +1468,8 @@ def _solve_program(program: _Program, clearance: _Constraints | None, area: _Are
     x0 = _initial_guess(program, area, start)
     n_free = area.free.size
     t_cap = area.t_end_h / program.duration_h
-    lbx = np.zeros(x0.size)
-    ubx = np.concatenate([np.ones(2 * n_free), np.full(program.n_times, t_cap)])
+    lbx = np.concatenate([np.zeros(2 * n_free), -np.ones(program.n_drift), np.zeros(program.n_times)])
+    ubx = np.concatenate([np.ones(2 * n_free), np.ones(program.n_drift), np.full(program.n_times, t_cap)])
     lbg, ubg = list(program.lbg), list(program.ubg)
     # the start is feasible by construction: a graph leg pinched below the beat angle (or run
     # deeper than the run angle) may stay as it is, never go further (else IPOPT can declare the
@@ -1224,6 +1477,11 @@ def _solve_program(program: _Program, clearance: _Constraints | None, area: _Are
     n_p = program.pieces.leg.size
     margins = np.asarray(ca.Function("sailopt_start_margins", [program.x], [program.margins])(x0)).ravel()
     lbg[1], lbg[2] = np.minimum(0.0, margins[:n_p]), np.minimum(0.0, margins[n_p:])
+    if len(program.g) > 4:  # likewise the sailing conditions' inequalities (speed over the ground, limits)
+        rows = np.asarray(ca.Function("sailopt_start_conditions", [program.x], [ca.vertcat(*program.g[4:])])(x0))
+        for block, values in enumerate(np.split(rows.ravel(), len(program.g) - 4), start=4):
+            if np.all(np.isinf(ubg[block])):
+                lbg[block] = np.minimum(lbg[block], values)
     g_parts = list(program.g)
     if clearance is not None:
         g_parts.append(clearance.g)
@@ -1294,10 +1552,13 @@ the 1050 nm GFS passage Ushant -> Madeira (fronts) two pieces per step were not 
 physics than the graph route, four gained 0.64% in 9 s."""
 
 
-def _program_piece_s(wind: Any) -> float:
-    """Longest piece of the program, s: the forecast's shortest step over :data:`PROGRAM_PIECES_PER_STEP`."""
+def _program_piece_s(wind: Any, currents: Any = None) -> float:
+    """Longest piece of the program, s: the forecast's shortest step (and the currents', when they have
+    several) over :data:`PROGRAM_PIECES_PER_STEP`."""
     times = to_epoch_seconds(wind.time)
     step = float(np.min(np.diff(times))) if times.size > 1 else math.inf
+    if currents is not None and currents.time.size > 1:
+        step = min(step, float(np.min(np.diff(to_epoch_seconds(currents.time)))))
     return min(step / PROGRAM_PIECES_PER_STEP, 6 * 3600.0)
 
 
@@ -1323,7 +1584,46 @@ def _pieces(start: Route, cfg: _Settings) -> _Pieces:
     return _Pieces(count, leg, frac_a, frac_b, inner_times)
 
 
-def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, piece_m: float) -> tuple[Any, Any]:
+SOG_MIN_MS = 0.05
+"""Smallest speed over the ground of a program piece with currents, m/s (keeps the piece times finite)."""
+
+MOTOR_BLEND_KN = 0.02
+"""Width of the program's smooth switch from sailing to motoring, knots of polar speed."""
+
+
+@dataclass(frozen=True, eq=False)
+class _PieceModel:
+    """What the program's pieces take from the sailing conditions: the current spline (None: still
+    water), the gust and wave-height splines, the limits (knots, m; None when unset) and the
+    motoring rule (knots; None: no engine)."""
+
+    current_fn: Any = None
+    gust_fn: Any = None
+    wave_fn: Any = None
+    max_tws_kn: float | None = None
+    max_gust_kn: float | None = None
+    max_wave_m: float | None = None
+    motor_below_kn: float | None = None
+    motor_speed_kn: float | None = None
+
+    @property
+    def drift_variables(self) -> int:
+        """Drift angles per piece among the program's variables (1 with currents, else 0)."""
+        return int(self.current_fn is not None)
+
+    @property
+    def limit_rows(self) -> int:
+        """Limit rows per piece: one per wind, gust or wave limit at its middle and at its end."""
+        return 2 * sum(x is not None for x in (self.max_tws_kn, self.max_gust_kn, self.max_wave_m))
+
+    @property
+    def extra_rows(self) -> int:
+        """Constraint rows per piece beyond the dynamics and the two no-go margins."""
+        return 2 * self.drift_variables + self.limit_rows
+
+
+def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, piece_m: float,
+                     model: _PieceModel | None = None) -> tuple[Any, Any]:
     """CasADi Functions of one piece (the route physics' midpoint rule) and of one leg's length.
 
     ``piece([lat1, lon1, lat2, lon2, fa, fb, ta, tb, side])`` for the piece ``fa..fb`` of the leg
@@ -1332,26 +1632,114 @@ def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, pie
     (``v`` the polar speed at the piece's middle, at the middle time) and the scaled margins to
     the beat and run angles there. ``length([lat1, lon1, lat2, lon2])`` is ``L / piece_m``. The
     geometry (``L``, the middle point and the course there) is :func:`sailopt.geo.leg_point_casadi`.
+    With a ``model`` (currents, limits or motoring: :func:`_conditions_piece`) ``v`` is the speed
+    over the ground, ``p`` has a 10th entry with currents (the drift angle) and further rows
+    follow the margins; without one, this is the still-water program.
     """
     import casadi as ca
 
-    p = ca.MX.sym("p", 9)
-    length, lat_m, lon_m, sin_c, cos_c = leg_point_casadi(p[0], p[1], p[2], p[3], 0.5 * (p[4] + p[5]))
-    uv = wind_fn(ca.vertcat(0.5 * (p[6] + p[7]), lat_m, lon_m))
-    tws = ca.sqrt(uv[0] ** 2 + uv[1] ** 2 + 1e-12)
-    sin_w, cos_w = -uv[0] / tws, -uv[1] / tws  # direction the wind comes from
-    sin_d = sin_w * cos_c - cos_w * sin_c
-    cos_d = cos_w * cos_c + sin_w * sin_c
-    twa = 180.0 + ca.atan2(-p[8] * sin_d, -cos_d) / _DEG  # degrees on the leg's own side
-    tws_kn = tws / KNOT_MS
-    bsp = speed_fn(ca.vertcat(twa, tws_kn)) * KNOT_MS
-    dyn = (p[7] - p[6]) * 3600.0 * bsp - (p[5] - p[4]) * length
-    low = twa - (beat_fn(tws_kn) - BEAT_SLACK_DEG)
-    high = ca.fmin(run_fn(tws_kn) + RUN_MARGIN_DEG, MAX_TWA_DEG) - twa
-    piece = ca.Function("sailopt_piece", [p], [ca.vertcat(dyn / piece_m, low / 10.0, high / 10.0)])
+    p = ca.MX.sym("p", 9 + (0 if model is None else model.drift_variables))
+    if model is not None:
+        piece = ca.Function("sailopt_piece", [p], [_conditions_piece(p, wind_fn, speed_fn, beat_fn, run_fn, piece_m,
+                                                                     model)])
+    else:
+        length, lat_m, lon_m, sin_c, cos_c = leg_point_casadi(p[0], p[1], p[2], p[3], 0.5 * (p[4] + p[5]))
+        uv = wind_fn(ca.vertcat(0.5 * (p[6] + p[7]), lat_m, lon_m))
+        tws = ca.sqrt(uv[0] ** 2 + uv[1] ** 2 + 1e-12)
+        sin_w, cos_w = -uv[0] / tws, -uv[1] / tws  # direction the wind comes from
+        sin_d = sin_w * cos_c - cos_w * sin_c
+        cos_d = cos_w * cos_c + sin_w * sin_c
+        twa = 180.0 + ca.atan2(-p[8] * sin_d, -cos_d) / _DEG  # degrees on the leg's own side
+        tws_kn = tws / KNOT_MS
+        bsp = speed_fn(ca.vertcat(twa, tws_kn)) * KNOT_MS
+        dyn = (p[7] - p[6]) * 3600.0 * bsp - (p[5] - p[4]) * length
+        low = twa - (beat_fn(tws_kn) - BEAT_SLACK_DEG)
+        high = ca.fmin(run_fn(tws_kn) + RUN_MARGIN_DEG, MAX_TWA_DEG) - twa
+        piece = ca.Function("sailopt_piece", [p], [ca.vertcat(dyn / piece_m, low / 10.0, high / 10.0)])
     q = ca.MX.sym("q", 4)
     leg_length = distance_m_casadi(q[0], q[1], q[2], q[3])
     return piece, ca.Function("sailopt_leg_length", [q], [leg_length / piece_m])
+
+
+LIMIT_INSET = 1e-3
+"""Fraction of a wind, gust or wave limit the program keeps below it (the physics samples a leg every
+few minutes, the program at its pieces' middles and ends)."""
+
+
+def _conditions_piece(p: Any, wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, piece_m: float,
+                      model: _PieceModel) -> Any:
+    """The rows of one piece under sailing conditions (``p`` as in :func:`_piece_functions`, plus
+    ``p[9]``, the drift angle in rad, with currents).
+
+    At the piece's middle (on the great circle, at its middle time) the polar is read in the wind
+    over the water (the wind spline ``wind_fn`` minus the current's) on the heading ``c + d``
+    (``c`` the course there, ``d`` = ``p[9]``); the speed over the ground ``s cos d + a`` (``s``
+    the speed through the water, ``a`` the current along the course) times the piece's duration
+    must make good its length, and ``s sin d + b = 0`` (``b`` the current to the right of the
+    course: the current triangle) holds ``d``. With motoring, ``s`` switches smoothly (a logistic
+    of width :data:`MOTOR_BLEND_KN`) to the engine's speed where the polar's is below
+    ``motor_below_kn``. Rows: the dynamics, the margins to the beat and run angles at the
+    heading, then (with currents) the triangle's residual (m/s, an equality) and the speed over
+    the ground above :data:`SOG_MIN_MS` (m/s), then the limits' margins at the piece's middle
+    and at its end (:data:`LIMIT_INSET` inside): TWS over the water (/10 kn), gust (/10 kn),
+    wave height (m).
+    """
+    import casadi as ca
+
+    def at(f: Any, t: Any) -> tuple[Any, ...]:
+        """Length, point ``[t, lat, lon]``, course (sine, cosine), wind over the water (u, v) and current
+        (u, v) at fraction ``f`` of the leg, at time ``t``."""
+        length, lat, lon, sin_c, cos_c = leg_point_casadi(p[0], p[1], p[2], p[3], f)
+        where = ca.vertcat(t, lat, lon)
+        uv = wind_fn(where)
+        c_u = c_v = 0.0
+        if model.current_fn is not None:
+            current = model.current_fn(where)
+            c_u, c_v = current[0], current[1]
+        return length, where, sin_c, cos_c, uv[0] - c_u, uv[1] - c_v, c_u, c_v
+
+    length, middle, sin_c, cos_c, u, v, c_u, c_v = at(0.5 * (p[4] + p[5]), 0.5 * (p[6] + p[7]))
+    tws = ca.sqrt(u ** 2 + v ** 2 + 1e-12)
+    sin_w, cos_w = -u / tws, -v / tws  # direction the wind over the water comes from
+    tws_kn = tws / KNOT_MS
+
+    def through_water(sin_h: Any, cos_h: Any) -> tuple[Any, Any]:
+        """Speed through the water (m/s) and TWA (degrees, on the leg's own side) on a heading."""
+        sin_d = sin_w * cos_h - cos_w * sin_h
+        cos_d = cos_w * cos_h + sin_w * sin_h
+        twa = 180.0 + ca.atan2(-p[8] * sin_d, -cos_d) / _DEG
+        speed = speed_fn(ca.vertcat(twa, tws_kn))
+        if model.motor_below_kn is not None:
+            engine = 0.5 * (1.0 + ca.tanh(0.5 * (model.motor_below_kn - speed) / MOTOR_BLEND_KN))
+            speed = speed + (model.motor_speed_kn - speed) * engine
+        return speed * KNOT_MS, twa
+
+    if model.current_fn is not None:  # the heading is the course plus the drift p[9], held to the triangle
+        along = c_u * sin_c + c_v * cos_c
+        right = c_u * cos_c - c_v * sin_c
+        sin_drift, cos_drift = ca.sin(p[9]), ca.cos(p[9])
+        stw, twa = through_water(sin_c * cos_drift + cos_c * sin_drift, cos_c * cos_drift - sin_c * sin_drift)
+        sog = stw * cos_drift + along
+    else:
+        stw, twa = through_water(sin_c, cos_c)
+        sog = stw
+    dyn = (p[7] - p[6]) * 3600.0 * sog - (p[5] - p[4]) * length
+    low = twa - (beat_fn(tws_kn) - BEAT_SLACK_DEG)
+    high = ca.fmin(run_fn(tws_kn) + RUN_MARGIN_DEG, MAX_TWA_DEG) - twa
+    rows = [dyn / piece_m, low / 10.0, high / 10.0]
+    if model.current_fn is not None:
+        rows += [stw * sin_drift + right, sog - SOG_MIN_MS]
+    if model.limit_rows:
+        _, end, _, _, u_end, v_end, _, _ = at(p[5], p[7])
+        keep = 1.0 - LIMIT_INSET
+        for where, wu, wv in ((middle, u, v), (end, u_end, v_end)):
+            if model.max_tws_kn is not None:
+                rows.append((keep * model.max_tws_kn - ca.sqrt(wu ** 2 + wv ** 2 + 1e-12) / KNOT_MS) / 10.0)
+            if model.max_gust_kn is not None:
+                rows.append((keep * model.max_gust_kn - model.gust_fn(where) / KNOT_MS) / 10.0)
+            if model.max_wave_m is not None:
+                rows.append(keep * model.max_wave_m - model.wave_fn(where))
+    return ca.vertcat(*rows)
 
 
 _PIECE_SLACK = 1e-3
@@ -1373,22 +1761,28 @@ def _check(
     return refined, _verdict(route, refined, lat, lon, wind, polar, t_depart, land, obstacles, cfg, stats)
 
 
+_UNSAMPLED = (STATUS_NO_CURRENT, STATUS_CURRENT_TIME)
+"""Statuses of the physics that sampling a leg more densely cannot cure: the program's current spline
+is still water where the currents have no data, however densely it is sampled."""
+
+
 def _sail_refined(wind: Any, polar: Any, lat: np.ndarray, lon: np.ndarray, t_depart: float, cfg: _Settings,
                   stats: Mapping[str, Any], via_index: tuple[int, ...]) -> Route:
     """The refined waypoints (degrees) sailed by the route physics from ``t_depart`` (s since 1970).
 
     Raises :class:`_Unsailable` when one of the refined legs (none longer than a piece, and not
     yet cut like the physics) cannot be sailed, so the program can sample it as the physics does,
-    and :class:`_Rejected` for any other failure.
+    and :class:`_Rejected` for any other failure (and for a leg needing currents where they have
+    no data: :data:`_UNSAMPLED`).
     """
     try:
         return evaluate_path(lat, lon, wind, polar, t_depart, cfg.tack_s, cfg.gybe_s, cfg.piece_m,
-                             via_index=via_index)
+                             via_index=via_index, conditions=cfg.conditions)
     except (NoRouteError, ValueError) as exc:
         text = f"refined route cannot be sailed ({stats.get('status')}): {exc}"
         leg = getattr(exc, "segment_index", None)
         unsplit = bool(np.all(distance_m(lat[:-1], lon[:-1], lat[1:], lon[1:]) <= cfg.piece_m))
-        if leg is not None and unsplit and leg not in cfg.dense_legs:
+        if leg is not None and unsplit and leg not in cfg.dense_legs and getattr(exc, "status", None) not in _UNSAMPLED:
             raise _Unsailable(text, leg) from exc
         raise _Rejected(text) from exc
 
@@ -1410,7 +1804,7 @@ def _verdict(route: Route, refined: Route, lat: np.ndarray, lon: np.ndarray, win
     if not gain > 0:
         return f"not faster: refined {refined.duration_s:.1f} s >= graph {route.duration_s:.1f} s"
     check = sail_check(refined.lat, refined.lon, wind, polar, t_depart, tack_time_s=cfg.tack_s,
-                       gybe_time_s=cfg.gybe_s)
+                       gybe_time_s=cfg.gybe_s, conditions=cfg.conditions)
     stats["check_refined_s"] = check.duration_s
     if not check.sailable:
         return f"rejected: the fine-step check cannot sail the refined route: {check.reason}"

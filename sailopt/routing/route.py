@@ -47,8 +47,8 @@ class Route:
     twa_deg : ndarray of float
         Signed true wind angle, degrees in [-180, 180): positive with the wind on starboard.
     speed_ms : ndarray of float
-        Mean boat speed under way on the segment (its length over its sailing time, the
-        manoeuvre before it excluded), m/s.
+        Mean speed over the ground under way on the segment (its length over its sailing time,
+        the manoeuvre before it excluded), m/s; in still water the boat speed.
     course_deg : ndarray of float
         Initial great-circle course of the segment, degrees (compass) in [0, 360).
     tack : ndarray of int8
@@ -70,11 +70,24 @@ class Route:
         Duration found by the search itself, s (equals ``duration_s``; kept as a check).
     timings : mapping of str to float
         Wall-clock seconds of the steps that produced the route (e.g. ``"search_s"``).
+    heading_deg : ndarray of float or None
+        Heading through the water at the segment's first point, degrees in [0, 360) (the current
+        triangle's; the course in still water). None: the course.
+    stw_ms : ndarray of float or None
+        Speed through the water there, m/s. None: ``speed_ms``.
+    current_ms : ndarray of float or None
+        Current speed there, m/s. None: 0.
+    current_deg : ndarray of float or None
+        Direction the current flows towards there, degrees in [0, 360) (NaN in still water). None: NaN.
+    motor_s : ndarray of float or None
+        Time under engine on the segment, s (0 at the arrival). None: 0.
 
     Attributes
     ----------
     duration_s, distance_m : float
         Total time (s) and distance sailed (m).
+    motor_total_s : float
+        Time under engine, s.
     tacks, gybes : int
         Numbers of manoeuvres.
     depart, arrive : numpy.datetime64
@@ -100,12 +113,22 @@ class Route:
     node_index: np.ndarray | None = None
     search_duration_s: float | None = None
     timings: Mapping[str, float] = field(default_factory=dict)
+    heading_deg: np.ndarray | None = None
+    stw_ms: np.ndarray | None = None
+    current_ms: np.ndarray | None = None
+    current_deg: np.ndarray | None = None
+    motor_s: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         arrays: dict[str, np.ndarray] = {name: np.array(getattr(self, name), dtype=float) for name in _PER_WAYPOINT}
         n = arrays["lat"].shape[0] if arrays["lat"].ndim == 1 else -1
         if n < 2:
             raise RouteError(f"a route needs a 1-D array of at least 2 waypoints, got lat of shape {np.shape(self.lat)}")
+        defaults = {"heading_deg": arrays["course_deg"], "stw_ms": arrays["speed_ms"], "current_ms": np.zeros(n),
+                    "current_deg": np.full(n, np.nan), "motor_s": np.zeros(n)}
+        for name, default in defaults.items():
+            value = getattr(self, name)
+            arrays[name] = default.copy() if value is None else np.array(value, dtype=float)
         try:
             arrays_time = np.array(self.time).astype("datetime64[s]")
         except (TypeError, ValueError) as exc:
@@ -125,6 +148,8 @@ class Route:
             raise RouteError("route times must be valid and non-decreasing")
         if np.any(np.diff(arrays["cumulative_m"]) < 0) or arrays["cumulative_m"][0] != 0.0:
             raise RouteError("cumulative_m must start at 0 and never decrease")
+        if not (np.all(arrays["motor_s"] >= 0) and arrays["motor_s"][-1] == 0):
+            raise RouteError("motor_s must be >= 0 on every segment and 0 at the arrival")
         if not set(np.unique(tack)) <= {-1, 0, 1} or tack[-1] != 0:
             raise RouteError("tack must be +1 (starboard), -1 (port), and 0 at the arrival")
         if not set(np.unique(manoeuvres)) <= set(_MANOEUVRES):
@@ -178,6 +203,11 @@ class Route:
     def gybes(self) -> int:
         """Number of gybes."""
         return int(np.count_nonzero(self.manoeuvres == "gybe"))
+
+    @property
+    def motor_total_s(self) -> float:
+        """Time under engine over the whole route (engine hours x 3600), s."""
+        return float(np.sum(self.motor_s))
 
     @property
     def depart(self) -> np.datetime64:
@@ -238,7 +268,8 @@ class Route:
                 "lat": float(self.lat[i]),
                 "lon": float((self.lon[i] + 180.0) % 360.0 - 180.0),
             }
-            for name in ("tws_ms", "twd_deg", "twa_deg", "speed_ms", "course_deg"):
+            for name in ("tws_ms", "twd_deg", "twa_deg", "speed_ms", "course_deg", "heading_deg", "stw_ms",
+                         "current_ms", "current_deg", "motor_s"):
                 point[name] = _json_float(getattr(self, name)[i])
             point["tack"] = tacks[i] or None
             point["manoeuvre"] = str(self.manoeuvres[i]) or None
@@ -254,6 +285,7 @@ class Route:
             "great_circle_m": self.great_circle_m,
             "tacks": self.tacks,
             "gybes": self.gybes,
+            "motor_s": self.motor_total_s,
             "tack_time_s": self.tack_time_s,
             "gybe_time_s": self.gybe_time_s,
             "search_duration_s": self.search_duration_s,
@@ -284,6 +316,11 @@ class Route:
                 "twa_deg": self.twa_deg,
                 "speed_ms": self.speed_ms,
                 "course_deg": self.course_deg,
+                "heading_deg": self.heading_deg,
+                "stw_ms": self.stw_ms,
+                "current_ms": self.current_ms,
+                "current_deg": self.current_deg,
+                "motor_s": self.motor_s,
                 "tack": self.tack_names(),
                 "manoeuvre": self.manoeuvres,
                 "cumulative_m": self.cumulative_m,

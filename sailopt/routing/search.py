@@ -55,6 +55,7 @@ import numpy as np
 from sailopt.errors import ArgumentError, NoRouteError
 from sailopt.geo import distance_m
 from sailopt.routing import kernels
+from sailopt.routing.conditions import LIMIT_FIELDS
 from sailopt.routing.defaults import DEFAULT_GYBE_TIME_S, DEFAULT_TACK_TIME_S
 from sailopt.routing.evaluate import check_manoeuvre_times, epoch_seconds, evaluate_path
 from sailopt.routing.route import Route
@@ -63,6 +64,7 @@ from sailopt.units import NAUTICAL_MILE_M
 
 if TYPE_CHECKING:
     from sailopt.boat import Polar
+    from sailopt.routing.conditions import SailingConditions
     from sailopt.routing.graph import Graph
     from sailopt.weather import WindField
 
@@ -82,6 +84,11 @@ class SearchStats:
     out_of_time, out_of_area, no_go, calm : int
         Edge relaxations rejected because a piece of the segment would be sailed outside the
         forecast span or its grid, in the no-go zone, or with too little wind.
+    no_headway, no_current, current_time : int
+        Rejected because a current is too strong against the segment, the currents have no data
+        there, or the currents' time span does not cover it.
+    max_tws_kn, max_gust_kn, max_wave_m, max_lat, min_lat : int
+        Rejected by each hard limit (named as the :class:`~sailopt.routing.conditions.SailingConditions` field).
     """
 
     settled: int
@@ -89,6 +96,25 @@ class SearchStats:
     out_of_area: int
     no_go: int
     calm: int
+    no_headway: int = 0
+    no_current: int = 0
+    current_time: int = 0
+    max_tws_kn: int = 0
+    max_gust_kn: int = 0
+    max_wave_m: int = 0
+    max_lat: int = 0
+    min_lat: int = 0
+
+    def limits(self) -> dict[str, int]:
+        """Rejections by each hard limit that rejected any, most first.
+
+        Returns
+        -------
+        dict of str to int
+            Limit field name to the number of rejected edge relaxations.
+        """
+        counts = {name: getattr(self, name) for name in LIMIT_FIELDS if getattr(self, name)}
+        return dict(sorted(counts.items(), key=lambda item: -item[1]))
 
 
 def fastest_route(
@@ -99,6 +125,8 @@ def fastest_route(
     waypoints: Sequence[int],
     tack_time_s: float = DEFAULT_TACK_TIME_S,
     gybe_time_s: float = DEFAULT_GYBE_TIME_S,
+    *,
+    conditions: SailingConditions | None = None,
 ) -> Route:
     """Least-time route through the roadmap from ``waypoints[0]`` via the inner ones to ``waypoints[-1]``.
 
@@ -116,6 +144,8 @@ def fastest_route(
         Graph nodes: start, via points in order, goal (at least 2; consecutive ones distinct).
     tack_time_s, gybe_time_s : float
         Time lost per tack and per gybe, s.
+    conditions : SailingConditions, optional
+        Currents, hard limits, efficiency and motoring (default: still water, none of them).
 
     Returns
     -------
@@ -129,8 +159,10 @@ def fastest_route(
     ------
     NoRouteError
         A waypoint cannot be reached. Attributes: ``reason`` (``"target enclosed"`` when no
-        sequence of edges leads to it whatever the wind; else ``"forecast too short"``, ``"no
-        wind"``, ``"outside forecast area"`` or ``"no sailable sequence"``), ``leg``, ``target_node``,
+        sequence of edges leads to it whatever the wind; else ``"blocked by max_tws_kn, ..."``
+        naming the hard limits that rejected segments, ``"current too strong"``, ``"outside the
+        currents' data"``, ``"forecast too short"``, ``"no wind"``, ``"outside forecast area"`` or
+        ``"no sailable sequence"``), ``leg``, ``target_node``,
         ``closest_node``, ``closest_lat``, ``closest_lon``, ``closest_time`` (the settled node
         nearest the target and when it was reached), ``closest_distance_m`` and ``stats``.
     sailopt.errors.ArgumentError
@@ -140,15 +172,14 @@ def fastest_route(
     tack_s, gybe_s = check_manoeuvre_times(tack_time_s, gybe_time_s)
     nodes = _check_waypoints(waypoints, graph.n_nodes)
     t0 = epoch_seconds(depart)
-    w_args = kernels.wind_arrays(wind)
-    p_args = kernels.polar_arrays(polar)
+    env = kernels.sailing_env(wind, polar, conditions)
     lat = np.ascontiguousarray(graph.lat, dtype=np.float64)
     lon = np.ascontiguousarray(graph.lon, dtype=np.float64)
     indptr = np.ascontiguousarray(graph.indptr, dtype=np.int64)
     dst = np.ascontiguousarray(graph.dst, dtype=np.int32)
     xyz = kernels.node_vectors(lat, lon)
     geometry = (xyz, kernels.edge_lengths(xyz, indptr, dst), *kernels.piece_limits(wind))
-    bound = kernels.speed_bound_ms(wind, polar)
+    bound = kernels.speed_bound_ms(wind, polar, conditions)
     t_prepared = _time.perf_counter()
 
     legs = []
@@ -156,9 +187,9 @@ def fastest_route(
     for leg, target in enumerate(nodes[1:]):
         last = leg == len(nodes) - 2
         dist, pred, counts = kernels.dijkstra_leg(
-            indptr, dst, *geometry, *w_args, *p_args, tack_s, gybe_s, *sources, target, not last, bound
+            indptr, dst, *geometry, env, tack_s, gybe_s, *sources, target, not last, bound
         )
-        stats = SearchStats(*(int(c) for c in counts[:5]))
+        stats = SearchStats(*(int(c) for c in counts))
         reached = dist[target * _N : (target + 1) * _N]
         logger.debug("leg %d to node %d: %s; labels reached %s", leg, target, stats, np.isfinite(reached))
         if not np.any(np.isfinite(reached)):
@@ -172,7 +203,7 @@ def fastest_route(
     final = int(np.argmin(reached))
     path, via = _reconstruct(legs, nodes[-1] * _N + final)
     search_duration = float(reached[final]) - t0
-    route = evaluate_path(lat[path], lon[path], wind, polar, t0, tack_s, gybe_s, via_index=via)
+    route = evaluate_path(lat[path], lon[path], wind, polar, t0, tack_s, gybe_s, via_index=via, conditions=conditions)
     t_end = _time.perf_counter()
     if abs(route.duration_s - search_duration) > 1e-6:
         logger.warning(
@@ -249,9 +280,20 @@ def _no_route(lat, lon, dist, sources, leg, target, stats: SearchStats, enclosed
     when = np.concatenate([sources[2], best[reached]])
     gap = distance_m(lat[cand], lon[cand], lat[target], lon[target])
     i = int(np.argmin(gap))
+    limits = stats.limits()
     if enclosed:
         reason = "target enclosed"
         detail = "no sequence of roadmap edges leads to it, whatever the wind"
+    elif limits:
+        reason = "blocked by " + ", ".join(limits)
+        detail = "segments rejected by the limits: " + ", ".join(f"{name} {n}" for name, n in limits.items())
+    elif stats.no_headway:
+        reason = "current too strong"
+        detail = f"{stats.no_headway} segments meet a current too strong to make way against"
+    elif stats.current_time or stats.no_current:
+        reason = "outside the currents' data"
+        detail = (f"{stats.no_current} segments need currents where the file has none, {stats.current_time} "
+                  "lie outside its time span")
     elif stats.out_of_time:
         reason = "forecast too short"
         detail = f"{stats.out_of_time} segments would start after the forecast ends"

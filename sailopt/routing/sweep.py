@@ -289,9 +289,9 @@ def _route_run(shared: _Shared, paths: tuple[str, ...], start_s: float) -> dict[
     Returns a dict with ``duration_s``, ``arrive`` (datetime64[s]), ``distance_m``, ``tacks``,
     ``gybes``, ``graph_duration_s``, or with ``error`` (the message of the
     :class:`SailoptError` that stopped it; with ``widen`` True for the no-route reasons for
-    which ``plan_route`` widens its region, :data:`~sailopt.routing.passage.WIDENING_REASONS`).
+    which ``plan_route`` widens its region, :func:`~sailopt.routing.passage.widens`).
     """
-    from sailopt.routing.passage import WIDENING_REASONS, corridor_stages
+    from sailopt.routing.passage import corridor_stages, widens
     from sailopt.routing.planner import departure_seconds, refine_graph_route
 
     options = shared.options
@@ -310,10 +310,11 @@ def _route_run(shared: _Shared, paths: tuple[str, ...], start_s: float) -> dict[
         departure_seconds(wind, start_s)
         graph_route = corridor_stages(shared.coarse, wind, shared.polar, shared.points, start_s, seed=options.seed,
                                       obstacles=options.obstacles, land_margin_m=options.land_margin_m,
-                                      tack_time_s=options.tack_time_s, gybe_time_s=options.gybe_time_s).route
+                                      tack_time_s=options.tack_time_s, gybe_time_s=options.gybe_time_s,
+                                      conditions=options.conditions).route
         route = refine_graph_route(graph_route, wind, shared.polar, options).route if options.refine else graph_route
     except NoRouteError as exc:
-        return {"error": str(exc), "widen": getattr(exc, "reason", None) in WIDENING_REASONS}
+        return {"error": str(exc), "widen": widens(exc)}
     except SailoptError as exc:
         return {"error": str(exc)}
     return {"duration_s": route.duration_s, "arrive": route.arrive, "distance_m": route.distance_m,

@@ -7,6 +7,8 @@
 
 from sailopt.weather.currents import CurrentField, CurrentSample, open_currents
 from sailopt.weather.grib import open_forecast
-from sailopt.weather.windfield import WindField, WindSample
+from sailopt.weather.windfield import ExtraSample, WindField, WindSample
 
-__all__ = ["CurrentField", "CurrentSample", "WindField", "WindSample", "open_currents", "open_forecast"]
+__all__ = [
+    "CurrentField", "CurrentSample", "ExtraSample", "WindField", "WindSample", "open_currents", "open_forecast",
+]

@@ -10,10 +10,12 @@ need and wind does not:
 * **hold**: a file that does not cover the requested time (often a single analysis) may be used at
   its nearest time step.
 
-Reading (:func:`open_currents`): the eastward/northward pair is found by CF ``standard_name``, then
-by common variable names (:data:`CURRENT_NAMES`); a depth axis gives its shallowest level; units
-(m/s, cm/s, knots) come from ``units`` or a trailing ``(unit)`` in ``long_name``. Curvilinear and
-staggered grids (ROMS) and GRIB files are rejected with a message saying why.
+Reading (:func:`open_currents`): in netCDF the eastward/northward pair is found by CF
+``standard_name``, then by common variable names (:data:`CURRENT_NAMES`); a depth axis gives its
+shallowest level; units (m/s, cm/s, knots) come from ``units`` or a trailing ``(unit)`` in
+``long_name``. GRIB2 files are read by :func:`sailopt.weather.grib.read_grib_currents`
+(discipline 10, category 1, parameters 2 and 3, in m/s). Curvilinear and staggered grids (ROMS)
+are rejected with a message saying why.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from numpy.typing import ArrayLike
 
 from sailopt.errors import OutOfDomainError, WeatherDataError
 from sailopt.units import KNOT_MS, wrap_360
-from sailopt.weather.grib import PathArg, _expand_paths
+from sailopt.weather.grib import CURRENT_PARAMETERS, PathArg, expand_paths, read_grib_currents
 from sailopt.weather.windfield import WindField, to_epoch_seconds
 
 logger = logging.getLogger(__name__)
@@ -112,7 +114,8 @@ class CurrentField:
     sources : tuple of str
         Files the field was read from.
     variables : tuple of str
-        Names of the eastward and northward variables in the files (empty when built from arrays).
+        Names of the eastward and northward variables in the files (``UOGRD``/``VOGRD`` for GRIB2;
+        empty when built from arrays).
     depth_m : float or None
         Depth of the level read, m (positive down); None when the files have no depth axis.
     """
@@ -400,26 +403,24 @@ def _read_cube(path: Path, ds: xr.Dataset, name: str, default_units: str | None)
         else:
             raise WeatherDataError(f"{path}: {name} has an unexpected dimension {dim} of size {var.sizes[dim]}")
     values = np.asarray(var.transpose(time, lat, lon).values, dtype=float) * _units(path, var, default_units)
+    _check_component(path, name, values)
+    times = np.atleast_1d(np.asarray(ds[time_name].values)).astype("datetime64[ns]")
+    return values, np.asarray(ds[lat].values, dtype=float), np.asarray(ds[lon].values, dtype=float), times, depth_m
+
+
+def _check_component(path: Path, name: str, values: np.ndarray) -> None:
+    """Refuse a current component without data or with implausible values (m/s)."""
     if np.all(np.isnan(values)):
         raise WeatherDataError(f"{path}: {name} holds no data (all NaN)")
     peak = float(np.nanmax(np.abs(values)))
     if peak > MAX_COMPONENT_MS:
         raise WeatherDataError(f"{path}: implausible {name} component {peak:g} m/s (wrong units?)")
-    times = np.atleast_1d(np.asarray(ds[time_name].values)).astype("datetime64[ns]")
-    return values, np.asarray(ds[lat].values, dtype=float), np.asarray(ds[lon].values, dtype=float), times, depth_m
 
 
-def _open_dataset(path: Path) -> xr.Dataset:
-    """The file decoded by xarray, fixing the non-CF ``Unit`` attribute (GlobCurrent daily files)."""
-    try:
-        with open(path, "rb") as stream:
-            head = stream.read(4)
-    except OSError as exc:
-        raise WeatherDataError(f"{path}: cannot read: {exc.strerror or exc}") from exc
-    if head == b"GRIB":
-        raise WeatherDataError(f"{path}: GRIB currents are not supported; convert the file to netCDF")
+def _open_dataset(path: Path, head: bytes) -> xr.Dataset:
+    """The netCDF file (first bytes ``head``) decoded by xarray, fixing the non-CF ``Unit`` attribute (GlobCurrent daily files)."""
     if not head.startswith(_NETCDF_MAGIC):
-        raise WeatherDataError(f"{path}: not a netCDF file")
+        raise WeatherDataError(f"{path}: not a netCDF or GRIB file")
     options: dict[str, Any] = {"engine": "h5netcdf"} if head == _NETCDF_MAGIC[-1] else {"engine": "scipy", "mmap": False}
     try:
         with xr.open_dataset(path, decode_cf=False, **options) as raw:
@@ -434,7 +435,14 @@ def _open_dataset(path: Path) -> xr.Dataset:
 
 
 def _read_file(path: Path, default_units: str | None) -> _Part:
-    ds = _open_dataset(path)
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(4)
+    except OSError as exc:
+        raise WeatherDataError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    if head == b"GRIB":
+        return _read_grib(path)
+    ds = _open_dataset(path, head)
     u_name, v_name = _find_pair(path, ds)
     if ds[u_name].dims != ds[v_name].dims:
         raise WeatherDataError(f"{path}: {u_name} and {v_name} are on different (staggered?) grids: "
@@ -444,17 +452,27 @@ def _read_file(path: Path, default_units: str | None) -> _Part:
     return _Part(str(path), lat, lon, time, u, v, (u_name, v_name), None if np.isnan(depth_m) else float(depth_m))
 
 
+def _read_grib(path: Path) -> _Part:
+    """A GRIB2 file's currents (m/s by the GRIB definition of UOGRD/VOGRD)."""
+    grib = read_grib_currents(path)
+    names = tuple(CURRENT_PARAMETERS)
+    for name, values in zip(names, (grib.u, grib.v), strict=True):
+        _check_component(path, name, values)
+    return _Part(str(path), grib.lat, grib.lon, grib.time, grib.u, grib.v, names, grib.depth_m)
+
+
 def open_currents(
     paths: PathArg | Sequence[PathArg], *, hold: bool = False, nan_as_zero: bool = False,
     default_units: str | None = None,
 ) -> CurrentField:
-    """Open netCDF surface-current files as one :class:`CurrentField`.
+    """Open netCDF or GRIB2 surface-current files as one :class:`CurrentField`.
 
     Parameters
     ----------
     paths : str, PathLike or sequence of them
         One file, several files of one product on the same grid (e.g. one per hour), or a directory
         standing for its regular files (sorted, skipping ``*.idx``, ``PROVENANCE*`` and dotfiles).
+        GRIB2 files need messages of discipline 10, category 1, parameters 2 and 3 (UOGRD/VOGRD).
     hold : bool
         Sample times outside the files' span at the nearest time step (e.g. a single analysis used
         for a whole passage) instead of raising :class:`~sailopt.errors.OutOfDomainError`.
@@ -471,11 +489,11 @@ def open_currents(
     Raises
     ------
     WeatherDataError
-        Missing, unreadable or GRIB file; no current variables; a curvilinear or staggered grid;
-        unknown or missing units; implausible values; files on different grids or repeating times.
-        The message names the file.
+        Missing or unreadable file; no current variables (or GRIB messages); a curvilinear or
+        staggered grid; unknown or missing units; implausible values; files on different grids or
+        repeating times. The message names the file.
     """
-    parts = [_read_file(path, default_units) for path in _expand_paths(paths)]
+    parts = [_read_file(path, default_units) for path in expand_paths(paths, what="currents")]
     first = parts[0]
     for part in parts[1:]:
         if (part.lat.shape != first.lat.shape or part.lon.shape != first.lon.shape

@@ -15,6 +15,13 @@ Conventions
 * Times are valid times. A field with a single time step is valid only *at* that time (querying
   any other time is out of domain); use two steps with equal values (as :meth:`WindField.uniform`
   does) for a steady wind over a period.
+* Gusts (m/s) and significant wave height (m) are optional (``None`` when the forecast has none),
+  on the wind's grid and times, NaN where missing (land for waves, steps the file lacks). They are
+  read with :meth:`WindField.sample_extra`, by the same bilinear/linear rules: a point whose
+  interpolation reads a NaN cell gets NaN. The cells read are the 2×2 corners around the point at
+  the two steps around its time, including those of weight 0 (a point on a node, or at a valid
+  time, still reads its cell's other corners, or the next step), exactly as for ``u``/``v`` and
+  in the routing kernels' ``wind_at``.
 """
 
 from __future__ import annotations
@@ -35,6 +42,18 @@ _REL_TOL = 1e-6
 
 _SPACING_TOL = 1e-3
 """Allowed relative deviation of grid spacing from regular."""
+
+MAX_GUST_MS = 100.0
+"""Largest plausible forecast gust, m/s (the record measured gust, in a 1996 tropical cyclone, is 113 m/s;
+model gusts stay far below it)."""
+
+MAX_WAVE_HEIGHT_M = 40.0
+"""Largest plausible significant wave height, m (the largest recorded is about 19 m)."""
+
+EXTRA_FIELDS = ("gust", "wave_height")
+"""Optional :class:`WindField` arrays beside ``u``/``v``, in the shape of ``u``."""
+
+_EXTRA_LIMITS = {"gust": ("gust", "m/s", MAX_GUST_MS), "wave_height": ("wave height", "m", MAX_WAVE_HEIGHT_M)}
 
 
 @dataclass(frozen=True)
@@ -57,6 +76,27 @@ class WindSample:
     v: np.ndarray
     tws: np.ndarray
     twd: np.ndarray
+    inside: np.ndarray
+
+
+@dataclass(frozen=True)
+class ExtraSample:
+    """Gust and wave height sampled at query points (arrays share the broadcast shape of the query).
+
+    Parameters
+    ----------
+    gust : np.ndarray or None
+        Gust speed, m/s; None when the field has no gusts. NaN outside the domain (with
+        ``mask=True``) and where the interpolation reads a missing cell.
+    wave_height : np.ndarray or None
+        Significant wave height, m; None when the field has no wave heights. NaN as for ``gust``
+        (land cells are missing in wave models).
+    inside : np.ndarray of bool
+        True where the point lies within the grid and forecast span.
+    """
+
+    gust: np.ndarray | None
+    wave_height: np.ndarray | None
     inside: np.ndarray
 
 
@@ -92,6 +132,28 @@ def _regular_axis(values: np.ndarray, name: str) -> np.ndarray:
             f"{diffs.min():g}..{diffs.max():g} degrees"
         )
     return values[0] + step * np.arange(values.size)
+
+
+def _checked_extra(name: str, value: Any, shape: tuple[int, int, int]) -> np.ndarray:
+    """``value`` as a read-only float array of ``shape`` within the plausible range of ``name`` (NaN allowed)."""
+    label, unit, top = _EXTRA_LIMITS[name]
+    arr = np.asarray(value)
+    if arr.dtype not in (np.float32, np.float64):
+        if arr.dtype.kind not in "iuf":
+            raise WeatherDataError(f"{name} must hold numbers ({unit}), got dtype {arr.dtype}")
+        arr = arr.astype(float)
+    if arr.shape != shape:
+        raise WeatherDataError(f"{name} must have the shape of u (ntime, nlat, nlon) = {shape}, got {arr.shape}")
+    if np.any(np.isinf(arr)):
+        raise WeatherDataError(f"{name} holds infinite values (missing values must be NaN)")
+    if not np.all(np.isnan(arr)):
+        low, high = float(np.nanmin(arr)), float(np.nanmax(arr))
+        if low < 0.0 or high > top:
+            bad = low if low < 0.0 else high
+            raise WeatherDataError(f"implausible {label} {bad:g} {unit} (expected 0..{top:g} {unit}; wrong units or corrupt data?)")
+    arr = arr.view()
+    arr.flags.writeable = False
+    return arr
 
 
 def _continuous_lon_order(lon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -143,6 +205,11 @@ class WindField:
         GRIB edition, None if not GRIB or mixed.
     sources : tuple of str
         Files the field was read from.
+    gust : np.ndarray or None
+        Wind gust speed, m/s, shape of ``u``, NaN where missing; None when the forecast has none.
+    wave_height : np.ndarray or None
+        Significant wave height (wind waves and swell), m, shape of ``u``, NaN where missing
+        (land); None when the forecast has none.
     """
 
     lat: np.ndarray
@@ -156,6 +223,8 @@ class WindField:
     model: str = ""
     edition: int | None = None
     sources: tuple[str, ...] = ()
+    gust: np.ndarray | None = None
+    wave_height: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         lat = _regular_axis(np.asarray(self.lat, dtype=float), "lat")
@@ -190,6 +259,9 @@ class WindField:
             object.__setattr__(self, name, value)
         object.__setattr__(self, "u", arrays["u"])
         object.__setattr__(self, "v", arrays["v"])
+        for name in EXTRA_FIELDS:
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _checked_extra(name, getattr(self, name), shape))
         if self.run_time is not None:
             object.__setattr__(self, "run_time", np.datetime64(self.run_time, "ns"))
         object.__setattr__(self, "sources", tuple(str(s) for s in self.sources))
@@ -199,7 +271,8 @@ class WindField:
 
     @classmethod
     def from_arrays(
-        cls, lat: ArrayLike, lon: ArrayLike, time: ArrayLike, u: ArrayLike, v: ArrayLike, **meta: Any
+        cls, lat: ArrayLike, lon: ArrayLike, time: ArrayLike, u: ArrayLike, v: ArrayLike, *,
+        gust: ArrayLike | None = None, wave_height: ArrayLike | None = None, **meta: Any
     ) -> WindField:
         """Build a field from arrays in any axis order and longitude convention.
 
@@ -212,13 +285,23 @@ class WindField:
             Valid times (datetime64 or anything numpy converts); sorted here.
         u, v : array_like
             m/s, shape ``(ntime, nlat, nlon)`` (or ``(nlat, nlon)`` for a single time).
+        gust : array_like, optional
+            Gust speed, m/s, in the shape of ``u``; NaN where missing. Re-ordered with ``u``.
+        wave_height : array_like, optional
+            Significant wave height, m, in the shape of ``u``; NaN where missing. Re-ordered with ``u``.
         **meta
             Other :class:`WindField` attributes (``run_time``, ``centre``, ...).
+
+        Returns
+        -------
+        WindField
+            The field on ascending latitudes, continuous longitudes and ascending times.
 
         Raises
         ------
         WeatherDataError
-            Irregular or inconsistent axes, duplicated times, wrong shapes.
+            Irregular or inconsistent axes, duplicated times, wrong shapes, gusts or wave heights
+            out of their plausible range.
         """
         lat = np.asarray(lat, dtype=float).reshape(-1)
         lon = np.asarray(lon, dtype=float).reshape(-1)
@@ -230,6 +313,14 @@ class WindField:
         expected = (time.size, lat.size, lon.size)
         if u.shape != expected or v.shape != expected:
             raise WeatherDataError(f"u and v must have shape (ntime, nlat, nlon) = {expected}, got {u.shape} and {v.shape}")
+        extras = {}
+        for name, value in (("gust", gust), ("wave_height", wave_height)):
+            if value is not None:
+                arr = np.asarray(value)
+                arr = arr[None] if arr.ndim == 2 else arr
+                if arr.shape != expected:
+                    raise WeatherDataError(f"{name} must have the shape of u {expected}, got {arr.shape}")
+                extras[name] = arr
         t_order = np.argsort(time, kind="stable")
         time = time[t_order]
         if np.any(np.diff(time) == np.timedelta64(0, "ns")):
@@ -237,9 +328,11 @@ class WindField:
             raise WeatherDataError(f"inconsistent steps: duplicated valid time {dup}")
         lat_order = np.argsort(lat, kind="stable")
         lon_order, lon_cont = _continuous_lon_order(lon)
-        u = u[t_order][:, lat_order][:, :, lon_order]
-        v = v[t_order][:, lat_order][:, :, lon_order]
-        return cls(lat=lat[lat_order], lon=lon_cont, time=time, u=u, v=v, **meta)
+        def reorder(arr: np.ndarray) -> np.ndarray:
+            return arr[t_order][:, lat_order][:, :, lon_order]
+
+        extras = {name: reorder(arr) for name, arr in extras.items()}
+        return cls(lat=lat[lat_order], lon=lon_cont, time=time, u=reorder(u), v=reorder(v), **extras, **meta)
 
     @classmethod
     def uniform(
@@ -420,6 +513,49 @@ class WindField:
         OutOfDomainError
             A point is outside the grid or forecast span (only when ``mask`` is False).
         """
+        loc = self._located(time, lat, lon, mask)
+        inside = loc["inside"]
+        total = self._interpolate(self._uv, loc)
+        u, v = total.real.copy(), total.imag.copy()
+        tws, twd = wind_speed_direction(u, v)
+        twd = np.where(inside, twd, np.nan)
+        return WindSample(u=u, v=v, tws=tws, twd=twd, inside=inside)
+
+    def sample_extra(self, time: Any, lat: ArrayLike, lon: ArrayLike, *, mask: bool = False) -> ExtraSample:
+        """Gust and significant wave height at query points: bilinear in space, linear in time.
+
+        The rules are :meth:`sample`'s; a point whose interpolation reads a missing (NaN) cell,
+        such as a land cell of a wave model or a step the file lacks, gets NaN, even when that
+        cell's weight is 0 (see the module notes).
+
+        Parameters
+        ----------
+        time : np.datetime64, array of them, or float
+            Valid time(s); floats are seconds since 1970-01-01T00:00Z.
+        lat, lon : array_like
+            Degrees; longitudes in any convention. ``time``, ``lat`` and ``lon`` broadcast together.
+        mask : bool
+            If True, points outside the domain give NaN and ``inside`` is False there instead of
+            raising.
+
+        Returns
+        -------
+        ExtraSample
+            Gust (m/s) and wave height (m) at the query points, each None when the field has
+            none, and the inside mask.
+
+        Raises
+        ------
+        OutOfDomainError
+            A point is outside the grid or forecast span (only when ``mask`` is False).
+        """
+        loc = self._located(time, lat, lon, mask)
+        values = {name: None if getattr(self, name) is None else self._interpolate(self._flat(name), loc)
+                  for name in EXTRA_FIELDS}
+        return ExtraSample(gust=values["gust"], wave_height=values["wave_height"], inside=loc["inside"])
+
+    def _located(self, time: Any, lat: ArrayLike, lon: ArrayLike, mask: bool) -> dict[str, np.ndarray]:
+        """:meth:`_locate`, raising :class:`OutOfDomainError` for the first point outside unless ``mask``."""
         loc = self._locate(time, lat, lon)
         inside = loc["inside"]
         if not mask and not np.all(inside):
@@ -430,23 +566,28 @@ class WindField:
                 f"point #{first} (time {when}, lat {lat_q:g}, lon {lon_q:g}) is outside the forecast "
                 f"domain ({self._domain_text()})"
             )
+        return loc
+
+    def _interpolate(self, flat: np.ndarray, loc: dict[str, np.ndarray]) -> np.ndarray:
+        """Bilinear-in-space, linear-in-time interpolation of the flattened cube ``flat`` (NaN outside)."""
+        inside = loc["inside"]
         n_lat, n_lon = self.u.shape[1:]
         plane = n_lat * n_lon
         row0 = loc["k"] * plane + loc["j"] * n_lon
         wx, wy, wt = loc["wx"], loc["wy"], loc["wt"]
         corners = ((row0 + loc["i"], (1 - wx) * (1 - wy)), (row0 + loc["i1"], wx * (1 - wy)),
                    (row0 + n_lon + loc["i"], (1 - wx) * wy), (row0 + n_lon + loc["i1"], wx * wy))
-        uv = self._uv
-        total = np.zeros(inside.shape, dtype=np.complex128)
+        total = np.zeros(inside.shape, dtype=np.complex128 if flat.dtype.kind == "c" else np.float64)
         for index, weight in corners:
-            total += uv.take(index) * (weight * (1 - wt))
+            total += flat.take(index) * (weight * (1 - wt))
             if self.u.shape[0] > 1:
-                total += uv.take(index + plane) * (weight * wt)
-        total[~inside] = complex(np.nan, np.nan)
-        u, v = total.real.copy(), total.imag.copy()
-        tws, twd = wind_speed_direction(u, v)
-        twd = np.where(inside, twd, np.nan)
-        return WindSample(u=u, v=v, tws=tws, twd=twd, inside=inside)
+                total += flat.take(index + plane) * (weight * wt)
+        total[~inside] = complex(np.nan, np.nan) if flat.dtype.kind == "c" else np.nan
+        return total
+
+    def _flat(self, name: str) -> np.ndarray:
+        """The optional array ``name`` flattened (a view, no copy)."""
+        return np.asarray(getattr(self, name)).reshape(-1)
 
     @functools.cached_property
     def _uv(self) -> np.ndarray:
@@ -458,14 +599,16 @@ class WindField:
     def to_dataset(self) -> xr.Dataset:
         """The field as an :class:`xarray.Dataset` with ``u10``/``v10`` (m s-1) on ``time``, ``latitude``, ``longitude``.
 
+        Gusts and wave heights, when present, are ``gust`` (m s-1) and ``swh`` (m).
+
         Metadata go to attributes (``run_time`` as ISO text, absent when unknown); the result can be
         written to netCDF and read back with :func:`sailopt.weather.open_forecast`.
 
         Returns
         -------
         xarray.Dataset
-            ``u10`` and ``v10`` (m s-1), shape ``(time, latitude, longitude)``, coordinates in
-            degrees, and the metadata as attributes.
+            ``u10`` and ``v10`` (m s-1) (and ``gust``, ``swh`` when present), shape ``(time,
+            latitude, longitude)``, coordinates in degrees, and the metadata as attributes.
         """
         attrs: dict[str, Any] = {
             "centre": self.centre,
@@ -478,11 +621,19 @@ class WindField:
         if self.edition is not None:
             attrs["edition"] = self.edition
         dims = ("time", "latitude", "longitude")
+        variables = {
+            "u10": (dims, np.asarray(self.u), {"units": "m s-1", "long_name": "10 metre U wind component"}),
+            "v10": (dims, np.asarray(self.v), {"units": "m s-1", "long_name": "10 metre V wind component"}),
+        }
+        if self.gust is not None:
+            variables["gust"] = (dims, np.asarray(self.gust), {
+                "units": "m s-1", "long_name": "Wind speed (gust)", "standard_name": "wind_speed_of_gust"})
+        if self.wave_height is not None:
+            variables["swh"] = (dims, np.asarray(self.wave_height), {
+                "units": "m", "long_name": "Significant height of combined wind waves and swell",
+                "standard_name": "sea_surface_wave_significant_height"})
         return xr.Dataset(
-            {
-                "u10": (dims, np.asarray(self.u), {"units": "m s-1", "long_name": "10 metre U wind component"}),
-                "v10": (dims, np.asarray(self.v), {"units": "m s-1", "long_name": "10 metre V wind component"}),
-            },
+            variables,
             coords={
                 "time": ("time", np.asarray(self.time)),
                 "latitude": ("latitude", np.asarray(self.lat), {"units": "degrees_north"}),
