@@ -98,10 +98,13 @@ def main() -> int:
                            gybe_time_s=aware.gybe_time_s, conditions=conditions)
         sailed = check.duration_s if check.sailable else math.nan
         gain = (still_in_current - aware.duration_s) / still_in_current
+        in_current = (f"{still_in_current / 3600:.2f} h" if math.isfinite(still_in_current)
+                      else "cannot be sailed (current too strong)")
+        checked = f"{sailed / 3600:.2f} h" if math.isfinite(sailed) else f"not sailable: {check.reason}"
         rows.append(
-            f"| {name} | {still.duration_s / 3600:.2f} h | {still_in_current / 3600:.2f} h | "
-            f"{aware.duration_s / 3600:.2f} h | {sailed / 3600:.2f} h | {sailed / aware.duration_s:.4f} | "
-            f"{100 * gain:.1f}% | {t1 - t0:.1f} s / {t2 - t1:.1f} s |"
+            f"| {name} | {still.duration_s / 3600:.2f} h | {in_current} | "
+            f"{aware.duration_s / 3600:.2f} h | {checked} | {sailed / aware.duration_s:.4f} | "
+            f"{f'{100 * gain:.1f}%' if math.isfinite(gain) else '-'} | {t1 - t0:.1f} s / {t2 - t1:.1f} s |"
         )
         print(f"{name}: {aware.distance_m / NM:.0f} nm with currents, {still.distance_m / NM:.0f} nm without",
               file=sys.stderr)

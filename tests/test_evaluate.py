@@ -297,3 +297,17 @@ def test_compiled_segment_time_is_the_evaluators_rule():
         route = evaluate_path([a[0], b[0]], [a[1], b[1]], wind, polar, depart, 0.0, 0.0)  # segment_time: no manoeuvre
         # durations are differences of float64 seconds since 1970: good to ~2.4e-7 s
         assert cost == pytest.approx(route.duration_s, abs=1e-6)
+
+
+def test_a_near_calm_fails_with_a_message_not_an_overflow():
+    # 1e-60 m/s of wind: the polar gives a speed > 0 so small that the boat would reach the next
+    # sample in 1e60 s; the leg is out of the forecast's time, and the message says so in words
+    lat = np.linspace(-2.0, 8.0, 41)
+    lon = np.linspace(-10.0, 0.0, 41)
+    time = np.array(["2026-01-01T00", "2026-01-03T00"], dtype="datetime64[ns]")
+    shape = (2, lat.size, lon.size)
+    wind = WindField.from_arrays(lat, lon, time, np.zeros(shape), np.full(shape, 1e-60))
+    with pytest.raises(NoRouteError) as info:
+        evaluate_path([0.0, 0.0], [-6.0, -4.0], wind, robotic_sailboat_polar(), time[0], 0.0, 0.0)
+    assert info.value.status == kernels.STATUS_OUT_OF_TIME
+    assert "long after the forecast's end" in str(info.value)

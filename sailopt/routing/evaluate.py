@@ -44,6 +44,9 @@ if TYPE_CHECKING:
 
 _MANOEUVRE_NAMES = np.array(["", "tack", "gybe"])
 
+_LATEST_S = 1e11
+"""Failing times beyond this (s since 1970, the year 5138) are not written as dates."""
+
 
 def evaluate_path(
     lat: ArrayLike,
@@ -216,7 +219,12 @@ def _stops(lat: np.ndarray, lon: np.ndarray, via: tuple[int, ...]) -> tuple[np.n
 def _unsailable(q: int, status: int, t_s: float, fail_s: float, lat: np.ndarray, lon: np.ndarray) -> NoRouteError:
     when = np.datetime64(round(t_s), "s")
     reason = kernels.STATUS_TEXT[status]
-    where = "" if round(fail_s) == round(t_s) else f" (at {format_utc(np.datetime64(round(fail_s), 's'))})"
+    if not abs(fail_s) < _LATEST_S:  # a near-calm: the boat would reach the failing sample in ages
+        where = " (the boat would get there long after the forecast's end)"
+    elif round(fail_s) == round(t_s):
+        where = ""
+    else:
+        where = f" (at {format_utc(np.datetime64(round(fail_s), 's'))})"
     err = NoRouteError(
         f"segment {q} ({lat[q]:.5f}, {lon[q]:.5f} -> {lat[q + 1]:.5f}, {lon[q + 1]:.5f}), "
         f"started at {format_utc(when)}, cannot be sailed: it {reason}{where}"
