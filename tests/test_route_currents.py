@@ -468,3 +468,27 @@ def test_a_leg_into_a_current_it_can_barely_stem_ends():
         evaluate_path([0.0, 0.0], [-6.5, -5.0], wind, _constant_polar(), DEPART, 0.0, 0.0,
                       conditions=SailingConditions(currents=currents))
     assert info.value.status in (kernels.STATUS_NO_HEADWAY, kernels.STATUS_OUT_OF_TIME)
+
+
+@pytest.mark.parametrize(("folder", "start", "goal"), [
+    ("maracoos-hfradar/2019-01-01-hourly", (36.3, -74.6), (37.6, -73.4)),  # HF radar, 87% of cells empty
+    ("pygnome-washington-coast/wa_RTOFS_global.nc", (47.2, -125.3), (48.3, -125.6)),  # RTOFS off Washington
+    ("wrt-baltic-wind-current", (54.75, 13.75), (54.9, 13.25)),  # Copernicus Baltic, north of Rügen
+], ids=["hf-radar-gulf-stream", "rtofs-washington", "baltic"])
+def test_routes_in_every_regular_currents_folder_sail_as_claimed(shared_data, sails_as_claimed, folder, start, goal):
+    from sailopt.routing.planner import plan_route
+    from sailopt.weather import open_currents
+
+    currents = open_currents(shared_data / "currents" / folder, hold=True, nan_as_zero=True)
+    lat0, lat1, lon0, lon1 = currents.bounds
+    lat = np.arange(math.floor(lat0) - 1.0, math.ceil(lat1) + 1.01, 0.25)
+    lon = np.arange(math.floor(lon0) - 1.0, math.ceil(lon1) + 1.01, 0.25)
+    depart = currents.time[0]
+    times = depart + np.arange(0, 97, 3) * np.timedelta64(3600, "s")
+    shape = (times.size, lat.size, lon.size)
+    wind = WindField.from_arrays(lat, lon, times, np.full(shape, -5.0), np.full(shape, 3.0))
+    polar = robotic_sailboat_polar()
+    conditions = SailingConditions(currents=currents)
+    route = plan_route(wind, polar, [start, goal], depart, nodes=300, refine=False, currents=currents).route
+    assert np.nanmax(route.current_ms) > 0.01
+    sails_as_claimed(route, wind, polar, conditions=conditions)
