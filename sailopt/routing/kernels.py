@@ -217,8 +217,7 @@ def current_arrays(currents: Any) -> tuple | None:
     """
     if currents is None:
         return None
-    grid = currents._filled if currents.nan_as_zero else currents._grid  # cells without data as zero, as sample()
-    return (*wind_arrays(grid), bool(currents.hold), bool(currents.nan_as_zero))
+    return (*wind_arrays(currents.sampling_grid), bool(currents.hold), bool(currents.nan_as_zero))
 
 
 def limit_array(conditions: Any, wind: Any) -> tuple | None:

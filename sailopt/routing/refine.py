@@ -473,7 +473,7 @@ def current_interpolant(currents: CurrentField, t0_s: float, t1_s: float,
 
     lat_axis = nodes(c_lat, dlat, lat_min, lat_max, False)
     # the grid's columns in the box's convention (the turn nearest the box, as for the wind)
-    periodic = bool(currents._grid.is_global)
+    periodic = currents.is_global
     shift = 0.0 if periodic else 360.0 * round((0.5 * (lon_min + lon_max) - 0.5 * (c_lon[0] + c_lon[-1])) / 360.0)
     lon_axis = nodes(c_lon + shift, dlon, lon_min, lon_max, periodic)
     if lat_axis.size < 2 or lon_axis.size < 2:  # the box misses the grid: still water (or no data) throughout

@@ -543,14 +543,14 @@ class ScalarCurrent:
     """A ``CurrentField``'s current at one point and time on plain floats (the rules of ``CurrentField.sample``).
 
     The time is clamped to the field's span with ``hold``; with ``nan_as_zero`` the cells without
-    data count as zero in the interpolation (the field's ``_filled`` grid) and points off the grid
+    data count as zero in the interpolation (the field's ``sampling_grid``) and points off the grid
     are still water.
     """
 
     def __init__(self, currents: Any) -> None:
         self.hold = bool(currents.hold)
         self.fill = bool(currents.nan_as_zero)
-        self._grid = ScalarWind(currents._filled if self.fill else currents._grid)
+        self._grid = ScalarWind(currents.sampling_grid)
         self.first, self.last = self._grid.time[0], self._grid.time[-1]
 
     def at(self, t: float, lat: float, lon: float) -> tuple[float, float, str]:

@@ -186,6 +186,17 @@ class CurrentField:
         """Coarser of the two grid spacings, degrees."""
         return self._grid.resolution_deg
 
+    @property
+    def is_global(self) -> bool:
+        """Whether the longitudes wrap round the globe (as ``WindField.is_global``)."""
+        return self._grid.is_global
+
+    @property
+    def sampling_grid(self) -> WindField:
+        """The grid :meth:`sample` reads with the field's ``nan_as_zero``: cells without data as zero
+        current when it is set, as NaN otherwise (for the routers' own samplers)."""
+        return self._filled if self.nan_as_zero else self._grid
+
     def max_speed_ms(self) -> float:
         """Largest current speed on the grid over all steps, NaN cells ignored, m/s.
 
