@@ -10,6 +10,7 @@ import argparse
 import dataclasses
 import json
 import logging
+import math
 import os
 import sys
 import time
@@ -47,10 +48,18 @@ SAMPLE_GOAL = (43.7, -8.3)
 MAX_SIMULATED_DISTANCE_M = 50_000.0
 """Largest waypoint ``simulate --distance``: the simulator steps at 20 Hz for up to 3 s per metre."""
 
-SAMPLE_MISSION_START = (45.5, -5.0)
-SAMPLE_MISSION_GOAL = (45.38, -4.85)
-"""The default mission: a 17.7 km passage in the middle of the Bay of Biscay, short enough to
-simulate at 20 Hz in seconds."""
+SAMPLE_MISSION_START = (45.5, -5.3)
+"""Start of the default mission: the open Bay of Biscay, 160 km west of the Gironde (lat, lon degrees)."""
+
+SAMPLE_MISSION_GOAL = (45.6, -5.6)
+"""Goal of the default mission: 26 km west-north-west of its start, first upwind (lat, lon degrees)."""
+
+SAMPLE_MISSION_VIA: tuple[tuple[float, float], ...] = ()
+"""Via points of the default mission (none: its legs are the route's own)."""
+
+SAMPLE_MISSION_DEPART = "2025-12-03T07:00"
+"""Departure of the default mission, UTC: the sample's front passes during it, the wind backing
+from north-west to west-south-west at 5-7 m/s (a close-hauled start that tacks, then freer)."""
 
 _FORECAST_SUFFIXES = (".grb", ".grb2", ".grib", ".grib2", ".nc", ".nc4", ".netcdf")
 _GRIB_MAGIC = b"GRIB"
@@ -239,17 +248,18 @@ def _build_parser() -> argparse.ArgumentParser:
         ),
     )
     mission.add_argument("--grib", nargs="+", type=Path, metavar="FILE", help="forecast file(s) or directory (default: the shipped sample)")
-    mission.add_argument("--polar", type=Path, metavar="FILE", help="polar table for routing and the planner (default: the shipped robotic sailboat)")
+    mission.add_argument("--polar", type=Path, metavar="FILE", help="polar table for routing and the planner (default: the course polar of the simulated boat's model)")
     mission.add_argument("--params", type=Path, metavar="FILE", help="simulated boat parameters (default: the shipped robotic sailboat)")
     mission.add_argument("--start", type=_lat_lon, metavar="LAT,LON", help="start position")
     mission.add_argument("--goal", type=_lat_lon, metavar="LAT,LON", help="goal position")
-    mission.add_argument("--depart", type=_utc_time, metavar="ISO8601", help="departure, UTC (default: the forecast's first time)")
+    mission.add_argument("--via", type=_lat_lon, action="append", default=[], metavar="LAT,LON", help="via point (repeat, in order)")
+    mission.add_argument("--depart", type=_utc_time, metavar="ISO8601", help="departure, UTC (default: the forecast's first time; the sample mission's own)")
     mission.add_argument(
         "--gains", type=Path, metavar="FILE",
         help="controller gains (.toml/.json) over the defaults (sailopt.control.ControllerGains); "
         "j33, sigma_r, dt and v_crit always come from the boat and the mission",
     )
-    mission.add_argument("--out", type=Path, metavar="DIR", help="write route.gpx, track.gpx (sailed), control_log.csv and plots here")
+    mission.add_argument("--out", type=Path, metavar="DIR", help="write route.gpx, track.gpx (sailed), control_log.csv (+ its gains), mission_map.png and mission_timeseries.png here")
     mission.add_argument("--json", action="store_true", help="print one JSON object")
     mission.set_defaults(handler=_cmd_mission)
 
@@ -826,39 +836,47 @@ def _write_scenario_logs(result: Any, path: Path, outputs: OutputGroup) -> None:
 
 
 def _cmd_mission(args: argparse.Namespace) -> int:
-    from sailopt.boat import robotic_sailboat_polar
     from sailopt.closed_loop import run_mission
     from sailopt.routing.passage import check_points
     from sailopt.weather import open_forecast
 
     gribs = args.grib or [_default_sample()]
     if args.start is None or args.goal is None:
-        if args.grib is not None:
-            raise UsageError("give --start LAT,LON and --goal LAT,LON (the sample mission only applies to the shipped sample)")
-        start, goal = args.start or SAMPLE_MISSION_START, args.goal or SAMPLE_MISSION_GOAL
+        if args.grib is not None or args.start is not None or args.goal is not None or args.via:
+            raise UsageError("give --start LAT,LON and --goal LAT,LON (the sample mission only applies to the shipped "
+                             "sample, as a whole)")
+        start, goal, via = SAMPLE_MISSION_START, SAMPLE_MISSION_GOAL, list(SAMPLE_MISSION_VIA)
+        depart = args.depart if args.depart is not None else SAMPLE_MISSION_DEPART
     else:
-        start, goal = args.start, args.goal
-    check_points([start, goal])
+        start, goal, via, depart = args.start, args.goal, args.via, args.depart
+    check_points([start, *via, goal])
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a folder")
     routing = _routing_options(args)
-    polar = _load_polar(args.polar, None) if args.polar else robotic_sailboat_polar()
     params = _load_boat_params(args.params)
     gains = _load_gains(args.gains)
     progress = _Progress(enabled=not (args.json or args.quiet))
+    polar = _mission_polar(args, params, progress)
     progress.say("opening the forecast")
     wind = open_forecast(gribs)
     progress.say("planning the route, then sailing it")
+
+    def sailing(simulated_s: float, planned_s: float) -> None:
+        done = int(simulated_s // 60)
+        progress.stage("sailing, simulated minutes", done, max(done + 1, math.ceil(planned_s / 60)))
+
     result = run_mission(
         wind,
         polar,
         start,
         goal,
-        args.depart if args.depart is not None else wind.time[0],
+        depart if depart is not None else wind.time[0],
+        via=via,
         params=params,
         out_dir=args.out,
         routing=routing,
         gains=gains,
+        progress=sailing,
     )
     progress.done()
     report = result.to_dict()
@@ -867,13 +885,21 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         return 0
     print(
         f"mission {'reached' if report['reached'] else 'NOT reached'}: planned {report['planned_duration_s'] / 3600:.2f} h, "
-        f"sailed {report['sailed_duration_s'] / 3600:.2f} h, max crosstrack {report['max_crosstrack_m']:.1f} m"
+        f"sailed {report['sailed_duration_s'] / 3600:.2f} h ({100 * report['eta_error_fraction']:+.1f} %), "
+        f"tacks planned {report['planned_tacks']} sailed {report['sailed_tacks']}, gybes planned "
+        f"{report['planned_gybes']} sailed {report['sailed_gybes']}"
+    )
+    print(
+        f"  crosstrack max {report['max_crosstrack_m']:.1f} m ({report['max_crosstrack_manoeuvring_m']:.1f} m in "
+        f"manoeuvres), no-go {report['no_go_s']:.0f} s, longest stall {report['longest_stall_s']:.0f} s, rudder "
+        f"rms {report['rudder_rms_deg']:.1f}° rate {report['rudder_rate_deg_s']:.2f}°/s, "
+        f"{report['speedup']:.0f}x real time"
     )
     for leg in report["legs"]:
         print(
-            f"  leg {leg['index']}: {leg['length_m'] / 1000:.1f} km, planned {leg['planned_duration_s']:.0f} s, "
+            f"  leg {leg['index']}: {leg['length_m'] / 1000:.2f} km, planned {leg['planned_duration_s']:.0f} s, "
             f"sailed {leg['sailed_duration_s']:.0f} s, crosstrack max {leg['max_crosstrack_m']:.1f} m, "
-            f"rms {leg['rms_crosstrack_m']:.1f} m"
+            f"rms {leg['rms_crosstrack_m']:.1f} m, tacks {leg['planned_tacks']}/{leg['sailed_tacks']} (planned/sailed)"
         )
     if report["invalid_samples"] or report["planner_holds"]:
         print(f"  bad measurements: {report['invalid_samples']} control periods rejected by the controller, "
@@ -881,6 +907,20 @@ def _cmd_mission(args: argparse.Namespace) -> int:
     for path in report["files"].values():
         print(f"wrote {path}")
     return 0
+
+
+def _mission_polar(args: argparse.Namespace, params: Any, progress: _Progress) -> Any:
+    """The mission's polar: ``--polar``, else the course polar of ``--params``' model, else the shipped one."""
+    from sailopt.boat import robotic_sailboat_course_polar
+
+    if args.polar:
+        return _load_polar(args.polar, None)
+    if args.params is None:
+        return robotic_sailboat_course_polar()
+    from sailopt.sim.polar_from_model import polar_from_model
+
+    progress.say("computing the boat's course polar from its model")
+    return polar_from_model(params, angle="course", vmg_angles=True, workers=min(2, os.cpu_count() or 1))
 
 
 def _cmd_export_controller(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sailopt.boat import robotic_sailboat_polar
+from sailopt.boat import robotic_sailboat_course_polar, robotic_sailboat_polar
 from sailopt.closed_loop import (
     CLOSED_LOOP_PLANNER_PARAMS,
     JSON_INF_VCRIT,
@@ -271,8 +271,8 @@ def mission(tmp_path_factory):
 
     field = open_forecast([SAMPLE])
     out = tmp_path_factory.mktemp("mission")
-    return run_mission(field, robotic_sailboat_polar(), (45.5, -5.0), (45.38, -4.85), field.time[0], out_dir=out,
-                       sensor_faults=MISSION_FAULTS)
+    return run_mission(field, robotic_sailboat_course_polar(), (45.5, -5.0), (45.38, -4.85), field.time[0],
+                       out_dir=out, sensor_faults=MISSION_FAULTS)
 
 
 def test_mission_reaches_the_goal_on_time_with_bounded_crosstrack(mission):
@@ -284,7 +284,9 @@ def test_mission_reaches_the_goal_on_time_with_bounded_crosstrack(mission):
     assert 10_000.0 < r.route.distance_m < 40_000.0
     assert abs(r.eta_error_s) <= 0.15 * r.planned_duration_s
     assert r.max_crosstrack_m <= 25.0
-    assert len(r.legs) == r.route.n_waypoints - 1
+    assert len(r.legs) == len(r.leg_points) - 1 == len(r.waypoints_nwu) - 1
+    assert r.leg_points[0] == 0 and r.leg_points[-1] == r.route.n_waypoints - 1
+    assert sum(leg.planned_duration_s for leg in r.legs) == pytest.approx(r.planned_duration_s)
     assert sum(leg.sailed_duration_s for leg in r.legs) == pytest.approx(r.sailed_duration_s, abs=0.2)
     goal_dist = math.hypot(*(r.dataset["x"].values[-1] - r.waypoints_nwu[-1][0],
                              r.dataset["y"].values[-1] - r.waypoints_nwu[-1][1]))
@@ -297,7 +299,8 @@ def test_mission_reaches_the_goal_on_time_with_bounded_crosstrack(mission):
 
 def test_mission_files(mission):
     files = mission.files
-    assert set(files) == {"route_gpx", "track_gpx", "control_log", "plot", "route_map"}
+    assert set(files) == {"route_gpx", "track_gpx", "control_log", "gains", "map", "timeseries"}
+    assert ControllerGains.from_file(files["gains"]) == mission.gains
     ns = {"g": "http://www.topografix.com/GPX/1/1"}
     points = ET.parse(files["track_gpx"]).getroot().findall(".//g:trkpt", ns)
     assert len(points) >= mission.sailed_duration_s / 10.0
@@ -307,7 +310,7 @@ def test_mission_files(mission):
     goal_lon = (float(mission.route.lon[-1]) + 180.0) % 360.0 - 180.0  # the forecast's 0-360 convention
     assert float(last.get("lon")) == pytest.approx(goal_lon, abs=2e-4)
     assert all(p.find("g:time", ns) is not None for p in (first, last))
-    assert files["plot"].stat().st_size > 10_000 and files["route_map"].stat().st_size > 10_000
+    assert files["map"].stat().st_size > 10_000 and files["timeseries"].stat().st_size > 10_000
 
 
 # ---------------------------------------------------------------- beating through the closed loop

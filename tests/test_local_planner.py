@@ -576,3 +576,24 @@ def test_calm_wind_points_at_the_waypoint():
     cmd = planner(waypoints=[(0.0, 500.0)]).step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     assert cmd.gamma_r_rad == pytest.approx(math.pi / 2, abs=1e-9)
     assert cmd.mode == "direct"
+
+
+@pytest.mark.parametrize("twa_deg", [150.0, 155.0, 140.0])
+def test_a_new_leg_starts_on_its_own_gybe(twa_deg):
+    """Downwind the two gybes' directions are close: the other-gybe penalty alone would hold the old
+    gybe at the run edge long after the waypoint. The first call of a leg has no hysteresis."""
+    wind = wind_to_nwu(TWS_MS, 0.0)  # from the north
+    first, second = math.radians(twa_deg), -math.radians(twa_deg)  # yaw: TWA of a heading from north = its yaw
+    wp1 = 300.0 * np.array([math.cos(first), math.sin(first)])
+    wp2 = wp1 + 300.0 * np.array([math.cos(second), math.sin(second)])
+    p = PotentialFieldPlanner(POLAR_RUNNING, LocalPlannerParams(no_go_margin_rad=0.0), [wp1, wp2])
+    on_first = p.step(0.0, 0.0, 0.0, first, *wind)
+    assert true_wind_angle(on_first.gamma_r_rad, *wind) > 0
+    # within one leg the penalty holds the gybe when the bearing moves to the other one by as much
+    held = PotentialFieldPlanner(POLAR_RUNNING, LocalPlannerParams(no_go_margin_rad=0.0), [wp2])
+    held.step(0.0, *(wp2 - 300.0 * np.array([math.cos(first), math.sin(first)])), first, *wind)
+    kept = held.step(20.0, *(wp2 - 300.0 * np.array([math.cos(second), math.sin(second)])), first, *wind)
+    assert kept.waypoint_index == 0 and true_wind_angle(kept.gamma_r_rad, *wind) > 0
+    switched = p.step(1.0, *(wp1 + 1.0), first, *wind)
+    assert switched.waypoint_index == 1 and switched.mode == "gybe"
+    assert math.degrees(float(true_wind_angle(switched.gamma_r_rad, *wind))) == pytest.approx(-twa_deg, abs=1.0)

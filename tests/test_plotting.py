@@ -3,6 +3,7 @@ given axes or figure, never switches the matplotlib backend; save_figure writes 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 
@@ -10,18 +11,21 @@ import matplotlib
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from matplotlib._pylab_helpers import Gcf
 from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.quiver import Quiver
 
 from sailopt.boat import robotic_sailboat_polar
-from sailopt.closed_loop import MissionResult, run_scenario
+from sailopt.closed_loop import run_mission, run_scenario
 from sailopt.dynamics import BoatParams
 from sailopt.errors import ArgumentError
-from sailopt.frames import nwu_to_enu
+from sailopt.frames import nwu_to_enu, true_wind_angle
 from sailopt.plotting import (
-    plot_mission,
+    plot_mission_map,
+    plot_mission_timeseries,
     plot_polar,
     plot_route_map,
     plot_scenario,
@@ -29,11 +33,12 @@ from sailopt.plotting import (
     plot_sweep,
     save_figure,
 )
+from sailopt.plotting.mission import MAX_LINE_POINTS
 from sailopt.routing.evaluate import evaluate_path
 from sailopt.routing.graph import Graph
 from sailopt.sim import HeadingHoldController, Sensors, Simulator, UniformWind
-from sailopt.units import wrap_180
-from sailopt.weather import WindField
+from sailopt.units import KNOT_MS, wrap_180
+from sailopt.weather import WindField, open_forecast
 
 REPO = Path(__file__).resolve().parents[1]
 DEPART = np.datetime64("2026-03-04T06:00:00")
@@ -221,35 +226,248 @@ def test_scenario_has_track_and_three_time_panels(scenario):
 
 # ----------------------------------------------------------------------------- mission
 
-
-def _mission(simulation, route, reached):
-    ds = simulation.assign(log_crosstrack=("control_time", np.linspace(0.0, 3.0, simulation.sizes["control_time"])))
-    track_lat = np.linspace(route.lat[0], route.lat[-1], 50)
-    track_lon = np.linspace(route.lon[0], route.lon[-1], 50)
-    return MissionResult(
-        route=route, origin=(float(route.lat[0]), float(route.lon[0])), waypoints_nwu=np.zeros((route.n_waypoints, 2)),
-        reached=reached, planned_duration_s=float(route.duration_s), sailed_duration_s=float(route.duration_s) + 60.0,
-        planned_arrival=route.arrive, sailed_arrival=route.arrive, sailed_distance_m=float(route.distance_m),
-        legs=(), invalid_samples=0, planner_holds=0, track_lat=track_lat, track_lon=track_lon,
-        track_time=np.full(50, DEPART), dataset=ds,
-    )
+MARKERS = {"tack": "x", "gybe": "o"}
+MISSION_SAMPLE = REPO / "weather_samples" / "gfs-0p25-biscay-2025112906.grb2"
 
 
-def test_mission_has_map_crosstrack_and_speeds(simulation, biscay_route):
-    route, _ = biscay_route
-    result = _mission(simulation, route, reached=False)
-    fig = plot_mission(result)
-    ax_map, ax_xte, ax_speed = fig.axes
-    planned, sailed = ax_map.get_lines()
-    np.testing.assert_allclose(planned.get_xdata(), route.lon)
-    np.testing.assert_allclose(sailed.get_ydata(), result.track_lat)
-    assert ax_map.get_title().endswith("(not reached)")
-    np.testing.assert_allclose(ax_xte.get_lines()[0].get_ydata(), result.dataset["log_crosstrack"].values)
-    assert [line.get_label() for line in ax_speed.get_lines()] == ["boat speed", "true wind speed"]
-    assert ax_speed.get_shared_x_axes().joined(ax_xte, ax_speed)
-    fig = Figure()
-    assert plot_mission(_mission(simulation, route, reached=True), fig=fig) is fig
-    assert not fig.axes[0].get_title().endswith("(not reached)")
+@pytest.fixture(scope="module")
+def biscay_forecast():
+    """The shipped GFS sample (longitudes 0..360 as GFS stores them)."""
+    return open_forecast([MISSION_SAMPLE])
+
+
+@pytest.fixture(scope="module")
+def mission(biscay_forecast):
+    """A real 3 km beat on the sample, with a planned tack (route longitudes near 355°E)."""
+    return run_mission(biscay_forecast, robotic_sailboat_polar(), (45.5, -5.0), (45.48, -5.015),
+                       biscay_forecast.time[0])
+
+
+def _lines(ax):
+    return {line.get_label(): line for line in ax.get_lines()}
+
+
+def _degrees_east(label):
+    """Parse a tick label like "5.04°W", "3°E" or "0°" into degrees east."""
+    value = float(label.rstrip("EW").rstrip("°"))
+    return -value if label.endswith("W") else value
+
+
+def _at_times(t_s, x_h):
+    """Indices of the samples of ``t_s`` (s) drawn at ``x_h`` (h), checked to be samples of it."""
+    idx = np.searchsorted(t_s, x_h * 3600.0 - 1e-6)
+    np.testing.assert_allclose(t_s[idx] / 3600.0, x_h, rtol=0, atol=1e-12)
+    return idx
+
+
+def test_mission_map_draws_planned_legs_track_and_manoeuvres_in_plus_minus_180(mission):
+    r = mission
+    assert np.max(r.route.lon) > 180.0  # the route really is in the forecast's 0..360
+    fig = plot_mission_map(r)
+    (ax,) = fig.axes
+    lines = _lines(ax)
+    legs = r.route.lon[r.leg_points]
+    np.testing.assert_allclose(lines["planned legs"].get_xdata(), legs - 360.0)
+    np.testing.assert_allclose(lines["planned legs"].get_ydata(), r.route.lat[r.leg_points])
+    assert lines["planned legs"].get_linestyle() == "--"
+    np.testing.assert_array_equal(lines["sailed track"].get_xdata(), r.track_lon)
+    np.testing.assert_array_equal(lines["sailed track"].get_ydata(), r.track_lat)
+    kinds = [m.kind for m in r.manoeuvres]
+    lat, lon = r.manoeuvre_lat_lon()
+    assert r.route.tacks >= 1 and kinds.count("tack") >= 1
+    for kind in ("tack", "gybe"):
+        planned = np.flatnonzero(r.route.manoeuvres == kind)
+        assert planned.size == getattr(r.route, f"{kind}s")
+        sailed = [i for i, k in enumerate(kinds) if k == kind]
+        marks = {label: line for label, line in lines.items() if label.startswith(f"sailed {kind}s")}
+        if sailed:
+            (mark,) = marks.values()
+            assert mark.get_label() == f"sailed {kind}s ({len(sailed)})" and mark.get_marker() == MARKERS[kind]
+            np.testing.assert_allclose(mark.get_xdata(), lon[sailed])
+            np.testing.assert_allclose(mark.get_ydata(), lat[sailed])
+        else:
+            assert not marks
+        if planned.size:
+            np.testing.assert_allclose(lines[f"planned {kind}s ({planned.size})"].get_xdata(),
+                                       r.route.lon[planned] - 360.0)
+    np.testing.assert_allclose(lines["start"].get_xdata(), r.route.lon[:1] - 360.0)
+    np.testing.assert_allclose(lines["goal"].get_xdata(), r.route.lon[-1:] - 360.0)
+    fig.canvas.draw()
+    ticks = [_degrees_east(t.get_text()) for t in ax.get_xticklabels() if t.get_text()]
+    assert len(ticks) >= 3 and all(-180.0 <= x < 180.0 for x in ticks)
+    assert all(t.get_text().endswith("°W") for t in ax.get_xticklabels() if t.get_text())
+    x_min, x_max = ax.get_xlim()
+    assert -5.1 < x_min < x_max < -4.9
+    mid = 0.5 * (min(r.route.lat.min(), r.track_lat.min()) + max(r.route.lat.max(), r.track_lat.max()))
+    assert ax.get_aspect() == pytest.approx(1.0 / np.cos(np.radians(mid)))
+    assert ax.get_title() == (
+        f"planned {r.planned_duration_s / 3600:.2f} h, sailed {r.sailed_duration_s / 3600:.2f} h"
+        f"{'' if r.reached else ' (goal not reached)'}\n"
+        f"tacks {r.route.tacks} planned, {kinds.count('tack')} sailed; "
+        f"gybes {r.route.gybes} planned, {kinds.count('gybe')} sailed")
+    assert not any(isinstance(c, Quiver) for c in ax.collections)  # no wind given
+
+
+def test_mission_map_draws_the_wind_along_the_track(mission, biscay_forecast):
+    r = mission
+    fig = Figure(figsize=(12.0, 6.0))
+    left, right = fig.subplots(1, 2)
+    assert plot_mission_map(r, wind=biscay_forecast, wind_times=4, ax=right) is fig
+    assert not left.get_lines() and not left.collections
+    (quiver,) = [c for c in right.collections if isinstance(c, Quiver)]
+    assert quiver.N == 4
+    t = r.dataset["time"].values
+    at = np.searchsorted(t, np.linspace(0.0, t[-1], 4))
+    assert at[0] == 0 and at[-1] == t.size - 1
+    np.testing.assert_allclose(quiver.get_offsets(), np.c_[r.track_lon[at], r.track_lat[at]])
+    when = r.track_time[at].astype("datetime64[s]")
+    wind = biscay_forecast.sample(when, r.track_lat[at], r.track_lon[at])
+    np.testing.assert_allclose(quiver.U, wind.u / KNOT_MS)  # pointing downwind (u east, v north)
+    np.testing.assert_allclose(quiver.V, wind.v / KNOT_MS)
+    labels = [text.get_text() for text in right.texts]
+    assert labels == [f"{str(w)[11:16]}Z {s / KNOT_MS:.0f} kn" for w, s in zip(when, wind.tws, strict=True)]
+    assert labels[0].startswith("06:00Z")  # departure at the forecast's first time, 06 UTC
+    one = plot_mission_map(r, wind=biscay_forecast, wind_times=1).axes[0]
+    (quiver,) = [c for c in one.collections if isinstance(c, Quiver)]
+    np.testing.assert_allclose(quiver.get_offsets(), [[r.track_lon[0], r.track_lat[0]]])
+    for bad in (0, -2, 2.5, True):
+        with pytest.raises(ArgumentError, match="wind_times"):
+            plot_mission_map(r, wind=biscay_forecast, wind_times=bad)
+    with pytest.raises(ArgumentError, match="Axes"):
+        plot_mission_map(r, ax=Figure())
+
+
+@pytest.fixture(scope="module")
+def lon_label(mission):
+    """The map's longitude tick formatter."""
+    return plot_mission_map(mission).axes[0].xaxis.get_major_formatter()
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.floats(-180.0, 180.0, exclude_max=True), st.integers(-2, 2))
+def test_mission_map_longitude_labels_read_back_in_plus_minus_180(lon_label, lon, turns):
+    value = _degrees_east(lon_label(lon + 360.0 * turns, 0))
+    assert -180.0 <= value <= 180.0
+    assert float(wrap_180(value - lon)) == pytest.approx(0.0, abs=1e-3)
+
+
+def _check_bearings(ax, ds):
+    """Heading, COG and gamma_r of ``ds`` drawn on ``ax`` as compass bearings, continuous through north."""
+    t = ds["time"].values
+    lines = _lines(ax)
+    heading = lines["heading"]
+    idx = _at_times(t, heading.get_xdata())
+    y = heading.get_ydata()
+    np.testing.assert_allclose(wrap_180(y + np.degrees(ds["psi"].values[idx])), 0.0, atol=1e-9)
+    assert np.max(np.abs(np.diff(y))) < 90.0  # unwrapped: no jump through north
+    cog = lines["course over ground"]
+    np.testing.assert_array_equal(cog.get_xdata(), heading.get_xdata())
+    assert np.all(np.abs(cog.get_ydata() - y) <= 180.0)
+    np.testing.assert_allclose(wrap_180(cog.get_ydata() + np.degrees(ds["cog"].values[idx])), 0.0, atol=1e-9)
+    gamma = lines["course reference γ_r"]
+    ctrl = _at_times(ds["control_time"].values, gamma.get_xdata())
+    np.testing.assert_allclose(wrap_180(gamma.get_ydata() + np.degrees(ds["log_gamma_r"].values[ctrl])), 0.0,
+                               atol=1e-9)
+    assert np.all(np.abs(gamma.get_ydata() - np.interp(gamma.get_xdata(), heading.get_xdata(), y)) <= 180.0)
+
+
+def test_mission_timeseries_panels_share_the_sailed_hours(mission):
+    r = mission
+    ds = r.dataset
+    t = ds["time"].values
+    hours = r.sailed_duration_s / 3600.0
+    fig = plot_mission_timeseries(r)
+    axes = fig.axes
+    assert len(axes) == 4
+    bearing, twa, rudder, speed = axes
+    assert all(speed.get_shared_x_axes().joined(speed, ax) for ax in axes)
+    assert speed.get_xlim() == pytest.approx((0.0, hours))
+    assert t.size > MAX_LINE_POINTS  # so the lines are decimated
+    for ax in axes:
+        for line in ax.get_lines():
+            x = np.asarray(line.get_xdata(), float)
+            assert x.size <= MAX_LINE_POINTS + 1
+            assert np.nanmin(x) == 0.0
+            if line.get_label() == "course reference γ_r":
+                assert np.nanmax(x) == pytest.approx(hours, abs=ds.attrs["control_period_s"] / 3600.0)
+            else:
+                assert np.nanmax(x) == hours
+    _check_bearings(bearing, ds)
+    assert bearing.yaxis.get_major_formatter()(450.0, 0) == "90"
+    angle = _lines(twa)["true wind angle"]
+    keep = np.isfinite(angle.get_xdata())
+    idx = _at_times(t, np.asarray(angle.get_xdata())[keep])
+    expected = np.degrees(true_wind_angle(ds["psi"].values[idx], ds["wind_x"].values[idx], ds["wind_y"].values[idx]))
+    np.testing.assert_allclose(np.asarray(angle.get_ydata())[keep], expected)
+    assert np.any(expected > 0) and np.any(expected < 0)  # both tacks sailed
+    assert "no-go limits" not in _lines(twa)
+    (line,) = rudder.get_lines()
+    idx = _at_times(t, line.get_xdata())
+    np.testing.assert_allclose(line.get_ydata(), np.degrees(ds["delta_r"].values[idx]))
+    boat, wind = speed.get_lines()
+    assert (boat.get_label(), wind.get_label()) == ("boat speed", "true wind speed")
+    idx = _at_times(t, wind.get_xdata())
+    np.testing.assert_allclose(wind.get_ydata(), np.hypot(ds["wind_x"].values[idx], ds["wind_y"].values[idx]))
+    marks = {c.get_label(): c for c in bearing.collections if isinstance(c, LineCollection)}
+    tacks = np.array([m.time_s for m in r.manoeuvres if m.kind == "tack"]) / 3600.0
+    np.testing.assert_allclose([s[0, 0] for s in marks["sailed tack"].get_segments()], tacks)
+    switches = np.flatnonzero(np.diff(ds["log_waypoint_index"].values)) + 1
+    assert switches.size == len(r.legs) - 1 >= 1
+    np.testing.assert_allclose([s[0, 0] for s in marks["leg switch"].get_segments()],
+                               ds["control_time"].values[switches] / 3600.0)
+    events = switches.size + len(r.manoeuvres)
+    assert sum(len(c.get_segments()) for c in marks.values()) == events
+    for ax in axes[1:]:  # every panel has the marks, the legend only the top one's
+        assert all(c.get_label().startswith("_") for c in ax.collections)
+        assert sum(len(c.get_segments()) for c in ax.collections if isinstance(c, LineCollection)) == events
+
+
+def test_mission_timeseries_bearings_stay_continuous_through_north(mission):
+    """The mission turned so that its headings straddle north (bearings on both sides of 0/360)."""
+    ds = mission.dataset
+    turn = np.radians(np.median(np.mod(-np.degrees(ds["psi"].values), 360.0)))
+    turned = ds.assign(psi=ds["psi"] + turn, cog=ds["cog"] + turn, log_gamma_r=ds["log_gamma_r"] + turn)
+    bearings = np.mod(-np.degrees(turned["psi"].values), 360.0)
+    assert np.any(bearings < 5.0) and np.any(bearings > 355.0)
+    fig = plot_mission_timeseries(dataclasses.replace(mission, dataset=turned))
+    _check_bearings(fig.axes[0], turned)
+
+
+def test_mission_timeseries_true_wind_angle_breaks_across_180(mission):
+    """The mission with the wind reversed: its tacks become gybes, through a TWA of ±180°."""
+    ds = mission.dataset
+    reversed_wind = ds.assign(wind_x=-ds["wind_x"], wind_y=-ds["wind_y"])
+    twa = np.degrees(true_wind_angle(ds["psi"].values, -ds["wind_x"].values, -ds["wind_y"].values))
+    assert np.any(twa > 170.0) and np.any(twa < -170.0)
+    fig = plot_mission_timeseries(dataclasses.replace(mission, dataset=reversed_wind))
+    line = _lines(fig.axes[1])["true wind angle"]
+    x, y = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+    assert np.array_equal(np.isnan(x), np.isnan(y)) and np.isnan(y).any()
+    steps = np.abs(np.diff(y))
+    assert np.nanmax(steps) < 180.0  # every jump across ±180° is a break, not a vertical stroke
+    drawn = np.isfinite(y)
+    idx = _at_times(ds["time"].values, x[drawn])
+    np.testing.assert_allclose(y[drawn], twa[idx])
+
+
+def test_mission_timeseries_draws_the_no_go_limits_and_into_the_given_figure(mission):
+    r = mission
+    polar = robotic_sailboat_polar()
+    fig = Figure(figsize=(12.0, 12.0))
+    top, bottom = fig.subfigures(2, 1)
+    assert plot_mission_timeseries(r, polar=polar, fig=bottom) is fig
+    assert len(bottom.axes) == 4 and not top.axes
+    twa = bottom.axes[1]
+    limits = [line for line in twa.get_lines() if line.get_linestyle() == ":"]
+    assert len(limits) == 4 and limits[0].get_label() == "no-go limits"
+    ds = r.dataset
+    idx = _at_times(ds["time"].values, limits[0].get_xdata())
+    tws_kn = np.hypot(ds["wind_x"].values[idx], ds["wind_y"].values[idx]) / KNOT_MS
+    upwind, downwind = polar.no_go_deg(tws_kn)
+    for line, expected in zip(limits, (upwind, downwind, -upwind, -downwind), strict=True):
+        np.testing.assert_allclose(line.get_ydata(), expected)
+    with pytest.raises(ArgumentError, match="empty"):
+        plot_mission_timeseries(r, fig=bottom)
 
 
 # ----------------------------------------------------------------------------- sweep

@@ -423,3 +423,55 @@ def test_plot_polar_writes_image(tmp_path):
     svg = save_figure(plot_polar(SMALL, tws_kn=[6, 10]), tmp_path / "polar.svg")
     assert b"<svg" in svg.read_bytes()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["polar.png", "polar.svg"]
+
+
+# ----------------------------------------------------------------------------- without the dead run
+
+
+def _real_polars():
+    from sailopt.boat import robotic_sailboat_course_polar
+
+    return [robotic_sailboat_polar(), robotic_sailboat_course_polar(), SMALL]
+
+
+@settings(max_examples=60, deadline=None)
+@given(margin=st.floats(0.0, 90.0), tws=st.floats(0.0, 25.0), twa=st.floats(-360.0, 360.0), which=st.integers(0, 2))
+def test_without_dead_run_is_the_polar_up_to_its_limit_and_nothing_beyond(margin, tws, twa, which):
+    polar = _real_polars()[which]
+    clipped = polar.without_dead_run(margin)
+    limit = 180.0 - margin
+    abs_twa = abs((twa + 180.0) % 360.0 - 180.0)
+    if abs_twa <= limit:
+        assert clipped.speed_kn(tws, twa) == pytest.approx(float(polar.speed_kn(tws, twa)), abs=1e-9)
+    if abs_twa >= limit + 1e-3:
+        assert clipped.speed_kn(tws, twa) == 0.0
+    assert clipped.speed_kn(tws, twa) <= polar.speed_kn(tws, twa) + 1e-9
+
+
+def test_without_dead_run_moves_a_dead_run_angle_off_180():
+    from sailopt.boat import robotic_sailboat_course_polar
+
+    polar = robotic_sailboat_course_polar()
+    assert np.any(polar.run_angle_deg(polar.tws_kn[1:]) > 177.0)
+    assert np.all(polar.without_dead_run(5.0).run_angle_deg(polar.tws_kn[1:]) <= 175.0 + 1e-9)
+    np.testing.assert_array_equal(polar.without_dead_run(5.0).beat_angle_deg(polar.tws_kn),
+                                  polar.beat_angle_deg(polar.tws_kn))
+
+
+@pytest.mark.parametrize("bad", [-1.0, 90.5, float("nan"), float("inf")])
+def test_without_dead_run_refuses_a_bad_margin(bad):
+    with pytest.raises(PolarError):
+        robotic_sailboat_polar().without_dead_run(bad)
+
+
+@pytest.mark.parametrize("which", [0, 1, 2])
+def test_sailing_range_is_where_the_speed_starts_and_ends(which):
+    polar = _real_polars()[which]
+    tws = np.array([2.0, 6.0, 10.0, 15.0, 30.0])
+    lowest, highest = polar.sailing_range_deg(tws)
+    for k, w in enumerate(tws):
+        assert polar.speed_kn(w, lowest[k]) > 0.0 and polar.speed_kn(w, highest[k]) > 0.0
+        assert polar.speed_kn(w, max(lowest[k] - 0.1, 0.0)) == 0.0 or lowest[k] == 0.0
+        assert highest[k] == 180.0 or polar.speed_kn(w, highest[k] + 0.1) == 0.0
+    assert polar.sailing_range_deg(0.0)[0] == 180.0 or polar.speed_kn(0.0, 90.0) > 0.0
+    assert polar.without_dead_run(10.0).sailing_range_deg(10.0)[1] <= 170.0 + 1e-3

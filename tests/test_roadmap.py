@@ -153,6 +153,25 @@ def test_kept_path_joins_the_graph(wind) -> None:
     assert graph.n_nodes == result.stats.n_sampled + 1 + 2  # the path's ends are the route points
 
 
+@pytest.mark.parametrize("repeat", [[46.4, -5.6], [46.4, -5.6, 46.4, -5.6], [46.0, -6.0]])
+def test_a_kept_path_through_one_point_twice_has_one_node_there(wind, repeat) -> None:
+    """A time-dependent route may come back to a point (or stay on it): one node, and no zero-length edge
+    (the leg kernel divides by the edge length)."""
+    points = [(46.0, -6.0), (46.3, -5.0)]
+    extra = np.array(repeat).reshape(-1, 2)
+    path_lat = np.concatenate([[46.0, 46.4, 46.2], extra[:, 0], [46.3]])
+    path_lon = np.concatenate([[-6.0, -5.6, -5.3], extra[:, 1], [-5.0]])
+    region = corridor_region(path_lat, path_lon, 5000.0)
+    result = build_roadmap(points, wind=wind, region=region, spacing_m=2000.0, radius_m=4000.0, land=None,
+                           keep=(path_lat, path_lon))
+    graph = result.graph
+    assert graph.length_m.min() > 0.0
+    distinct = {(la, lo) for la, lo in zip(path_lat, path_lon, strict=True)} - set(points)
+    assert graph.n_nodes == result.stats.n_sampled + len(distinct) + 2
+    at = np.flatnonzero((graph.lat == 46.4) & np.isclose(graph.lon, 360.0 - 5.6))
+    assert at.size == 1
+
+
 @pytest.mark.parametrize(
     ("points", "message"),
     [

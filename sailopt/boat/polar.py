@@ -6,6 +6,7 @@ The table is kept in the units polar files use (knots, degrees); :meth:`Polar.sp
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -17,6 +18,13 @@ from sailopt.units import KNOT_MS, kn_to_ms, ms_to_kn
 
 _VMG_STEP_DEG = 0.1
 """Spacing of the TWA grid (degrees) over which :meth:`Polar.best_vmg` searches, table rows added."""
+
+_ANGLE_DECIMALS = 6
+"""Decimals (degrees) to which :meth:`Polar.without_dead_run` rounds its angle (float noise must
+not make two rows of one angle)."""
+
+_EDGE_DEG = 1e-3
+"""Width (degrees) of the step from speed to none that :meth:`Polar.without_dead_run` adds."""
 
 _VMG_CHUNK = 4096
 """Number of distinct TWS values processed at once by :meth:`Polar.best_vmg` (bounds memory)."""
@@ -244,6 +252,67 @@ class Polar:
             than sailing at that angle and tacking (gybing).
         """
         return self.beat_angle_deg(tws_kn), self.run_angle_deg(tws_kn)
+
+    def sailing_range_deg(self, tws_kn: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Smallest and largest |TWA| with speed: the edges of the zones where the boat cannot sail.
+
+        Searched on a 0.1° grid that also contains every table row (per distinct wind speed, a
+        few thousand at a time).
+
+        Parameters
+        ----------
+        tws_kn : array_like
+            True wind speed, knots.
+
+        Returns
+        -------
+        lowest_deg, highest_deg : numpy.ndarray
+            Degrees, the shape of ``tws_kn``; 180 and 0 where the polar has no speed at all.
+        """
+        tws = np.asarray(tws_kn, dtype=float)
+        unique, inverse = np.unique(tws.ravel(), return_inverse=True)
+        grid = np.unique(np.concatenate([np.arange(0.0, 1800.5) / 10.0, self.twa_deg]))
+        lowest, highest = np.empty(unique.size), np.empty(unique.size)
+        for start in range(0, unique.size, _VMG_CHUNK):
+            part = slice(start, start + _VMG_CHUNK)
+            moving = self.speed_kn(unique[part, None], grid[None, :]) > 0.0
+            some = moving.any(axis=1)
+            lowest[part] = np.where(some, grid[np.argmax(moving, axis=1)], 180.0)
+            highest[part] = np.where(some, grid[grid.size - 1 - np.argmax(moving[:, ::-1], axis=1)], 0.0)
+        return lowest[inverse].reshape(tws.shape), highest[inverse].reshape(tws.shape)
+
+    def without_dead_run(self, margin_deg: float) -> Polar:
+        """This polar with no speed within ``margin_deg`` of dead downwind.
+
+        Dead downwind a boat's heading swings by the lee and its boom flips over (the simulated
+        boat gybes unbidden there): a route it is to sail must stay clear. A row at
+        ``180 - margin_deg`` is added (the columns interpolated there, which leaves their
+        interpolation unchanged), and zero rows just beyond it (0.001°) and at 180°.
+
+        Parameters
+        ----------
+        margin_deg : float
+            Degrees, in [0, 90].
+
+        Returns
+        -------
+        Polar
+            The restricted table; name and source say so.
+
+        Raises
+        ------
+        PolarError
+            If ``margin_deg`` is outside [0, 90] or not finite.
+        """
+        if not (math.isfinite(margin_deg) and 0.0 <= margin_deg <= 90.0):
+            raise PolarError(f"margin_deg must be within [0, 90], got {margin_deg}")
+        limit = round(180.0 - margin_deg, _ANGLE_DECIMALS)
+        edge = [limit, min(limit + _EDGE_DEG, 180.0), 180.0] if limit < 180.0 else [limit]
+        rows = np.unique(np.round(np.concatenate([self.twa_deg, edge]), _ANGLE_DECIMALS))
+        bsp = self.speed_kn(self.tws_kn[None, :], rows[:, None])
+        return Polar(tws_kn=self.tws_kn, twa_deg=rows, bsp_kn=np.where(rows[:, None] > limit, 0.0, bsp),
+                     name=f"{self.name} (not within {margin_deg:g}° of dead downwind)",
+                     source=f"{self.source or self.name}, without {margin_deg:g}° of dead run")
 
     def _vmg_grid(self, upwind: bool) -> np.ndarray:
         """TWA search grid, degrees, ordered from the wind axis outwards (for tie-breaking)."""

@@ -1,6 +1,6 @@
 """The paper's Fig. 1 closed: global route -> local planner -> compiled course controller -> 3-DOF boat.
 
-The one package wiring the layers together, in three modules:
+The one package wiring the layers together:
 
 * :mod:`~sailopt.closed_loop.guided`: :class:`GuidedController` (the local planner feeding the
   compiled C controller, as the simulator's controller), :func:`true_wind_estimate`,
@@ -9,10 +9,13 @@ The one package wiring the layers together, in three modules:
 * :mod:`~sailopt.closed_loop.scenarios`: the paper's §IV, :func:`run_scenario` for Figs. 6 and 7
   (:class:`ScenarioResult`, :class:`ControllerRun` and their metrics);
 * :mod:`~sailopt.closed_loop.mission`: :func:`run_mission`, a route planned on a forecast and
-  sailed (:class:`MissionResult`, :class:`LegStats`).
+  sailed (:class:`MissionResult`), its legs merged by :mod:`~sailopt.closed_loop.legs` and measured
+  by :mod:`~sailopt.closed_loop.mission_stats` (:class:`LegStats`, :class:`Manoeuvre`,
+  :class:`SailingStats`).
 
 Figures of the results are in :mod:`sailopt.plotting` (:func:`~sailopt.plotting.plot_scenario`,
-:func:`~sailopt.plotting.plot_mission`); invalid arguments raise :class:`ClosedLoopError`.
+:func:`~sailopt.plotting.plot_mission_map`,
+:func:`~sailopt.plotting.plot_mission_timeseries`); invalid arguments raise :class:`ClosedLoopError`.
 """
 
 from sailopt.closed_loop.guided import (
@@ -25,7 +28,16 @@ from sailopt.closed_loop.guided import (
     closed_loop_gains,
     true_wind_estimate,
 )
-from sailopt.closed_loop.mission import MISSION_ROUTING, LegStats, MissionResult, run_mission
+from sailopt.closed_loop.legs import sailing_legs
+from sailopt.closed_loop.mission import (
+    MISSION_PLANNER_PARAMS,
+    MISSION_ROUTING,
+    LegStats,
+    Manoeuvre,
+    MissionResult,
+    SailingStats,
+    run_mission,
+)
 from sailopt.closed_loop.scenarios import (
     DEFAULT_WAYPOINT_BEARING_DEG,
     FINAL_WINDOW_S,
@@ -47,6 +59,7 @@ __all__ = [
     "FINAL_WINDOW_S",
     "JSON_INF_VCRIT",
     "LOG_EXTRA_COLUMNS",
+    "MISSION_PLANNER_PARAMS",
     "MISSION_ROUTING",
     "MODE_CODES",
     "RUDDER_TV_WINDOW_S",
@@ -59,11 +72,14 @@ __all__ = [
     "GuidedController",
     "HeldWind",
     "LegStats",
+    "Manoeuvre",
     "MissionResult",
+    "SailingStats",
     "ScenarioResult",
     "closed_loop_gains",
     "run_mission",
     "run_scenario",
     "sailed_polar_speed_ms",
+    "sailing_legs",
     "true_wind_estimate",
 ]

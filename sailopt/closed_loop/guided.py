@@ -56,7 +56,7 @@ from sailopt.control import (
 from sailopt.dynamics import BoatParams
 from sailopt.errors import SailoptError
 from sailopt.local.potential_field import LocalPlannerParams, PotentialFieldPlanner
-from sailopt.sim.environment import WindProvider
+from sailopt.sim.environment import CurrentProvider, WindProvider
 from sailopt.sim.sensors import FaultySensors, Measurement, SensorNoise, Sensors
 
 __all__ = [
@@ -65,6 +65,7 @@ __all__ = [
     "MODE_CODES",
     "ClosedLoopError",
     "GuidedController",
+    "HeldCurrent",
     "HeldWind",
     "attach_control_log",
     "closed_loop_gains",
@@ -152,6 +153,10 @@ class GuidedController:
         Position of the wind vane forward of G, m, for :func:`true_wind_estimate`.
     record : bool
         Keep one log row per control step (:attr:`rows`).
+    current : CurrentProvider, optional
+        The current the planner reckons with (e.g. a forecast's, :class:`HeldCurrent`), sampled
+        at each planner call: ``gamma_r`` is then a course over ground whose heading keeps out
+        of the no-go zones of the wind over the water.
 
     Raises
     ------
@@ -167,6 +172,7 @@ class GuidedController:
         planner_period_s: float = 1.0,
         vane_x_m: float = 0.0,
         record: bool = True,
+        current: CurrentProvider | None = None,
     ) -> None:
         if not isinstance(controller, CompiledController):
             raise ClosedLoopError(f"controller must be a CompiledController, got {type(controller).__name__}")
@@ -177,6 +183,7 @@ class GuidedController:
         self.planner_period_s = float(planner_period_s)
         self.vane_x_m = float(vane_x_m)
         self.record = record
+        self.current = current
         self.rows: list[dict[str, float]] = []
         self.invalid_samples = 0
         """Control periods whose measurement the controller rejected (``INVALID_INPUT``)."""
@@ -224,8 +231,9 @@ class GuidedController:
         m = measurement
         if self._command is None or t_s - self._t_plan >= self.planner_period_s - self._eps_t:
             wind = true_wind_estimate(m, self.vane_x_m)
+            current = None if self.current is None else self.current.current_nwu(t_s, m.x_m, m.y_m)
             self._command = self.planner.step(t_s, m.x_m, m.y_m, m.psi_rad, wind[0], wind[1],
-                                              velocity_nwu=(m.vx_ms, m.vy_ms))
+                                              velocity_nwu=(m.vx_ms, m.vy_ms), current_nwu=current)
             self._t_plan = t_s
         cmd = self._command
         gamma_r = math.remainder(cmd.gamma_r_rad + cmd.omega_r_rad_s * (t_s - self._t_plan), math.tau)
@@ -290,6 +298,24 @@ class GuidedController:
         return write_control_log(path, self.rows, extra_columns=LOG_EXTRA_COLUMNS)
 
 
+class _Held:
+    """A sample of ``sample(t, x, y)`` re-taken only when ``hold_s`` seconds have elapsed since the last one."""
+
+    def __init__(self, sample: Any, hold_s: float) -> None:
+        if not (math.isfinite(hold_s) and hold_s > 0):
+            raise ClosedLoopError(f"hold_s must be finite and > 0, got {hold_s}")
+        self.sample = sample
+        self.hold_s = float(hold_s)
+        self._t_next = -math.inf
+        self._value = (0.0, 0.0)
+
+    def __call__(self, t_s: float, x_m: float, y_m: float) -> tuple[float, float]:
+        if t_s >= self._t_next:
+            self._value = self.sample(t_s, x_m, y_m)
+            self._t_next = t_s + self.hold_s
+        return self._value
+
+
 class HeldWind:
     """A wind provider sampled only every ``hold_s`` seconds (held in between).
 
@@ -305,12 +331,9 @@ class HeldWind:
     """
 
     def __init__(self, provider: WindProvider, hold_s: float) -> None:
-        if not (math.isfinite(hold_s) and hold_s > 0):
-            raise ClosedLoopError(f"hold_s must be finite and > 0, got {hold_s}")
         self.provider = provider
-        self.hold_s = float(hold_s)
-        self._t_next = -math.inf
-        self._value = (0.0, 0.0)
+        self._held = _Held(provider.true_wind_nwu, hold_s)
+        self.hold_s = self._held.hold_s
 
     def true_wind_nwu(self, t_s: float, x_m: float, y_m: float) -> tuple[float, float]:
         """True wind in NWU, re-sampled when ``hold_s`` has elapsed since the last sample.
@@ -327,10 +350,41 @@ class HeldWind:
         tuple of float
             ``(w_x, w_y)``, m/s (where the air goes).
         """
-        if t_s >= self._t_next:
-            self._value = self.provider.true_wind_nwu(t_s, x_m, y_m)
-            self._t_next = t_s + self.hold_s
-        return self._value
+        return self._held(t_s, x_m, y_m)
+
+
+class HeldCurrent:
+    """A current provider sampled only every ``hold_s`` seconds (held in between), as :class:`HeldWind`.
+
+    Parameters
+    ----------
+    provider : CurrentProvider
+        The current to sample (e.g. :class:`~sailopt.sim.environment.ForecastCurrent`).
+    hold_s : float
+        Hold time, s (> 0).
+    """
+
+    def __init__(self, provider: CurrentProvider, hold_s: float) -> None:
+        self.provider = provider
+        self._held = _Held(provider.current_nwu, hold_s)
+        self.hold_s = self._held.hold_s
+
+    def current_nwu(self, t_s: float, x_m: float, y_m: float) -> tuple[float, float]:
+        """Current in NWU, re-sampled when ``hold_s`` has elapsed since the last sample.
+
+        Parameters
+        ----------
+        t_s : float
+            Simulated time, s.
+        x_m, y_m : float
+            Position in the local NWU frame, m.
+
+        Returns
+        -------
+        tuple of float
+            ``(c_x, c_y)``, m/s (where the water goes).
+        """
+        return self._held(t_s, x_m, y_m)
 
 
 CLOSED_LOOP_PLANNER_PARAMS = LocalPlannerParams(no_go_margin_rad=math.radians(10.0))

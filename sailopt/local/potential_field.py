@@ -28,7 +28,10 @@ potential over candidate directions ``theta`` around the circle (every
   last ``gamma_r``, taken in the current wind), raised to ``tack_lock_gain`` during
   ``min_tack_interval_s`` after a tack or gybe: the boat does not chatter between tacks when the
   waypoint is near the wind axis, and tacks when the other tack is better by ``k_h`` (as the
-  line-of-sight drifts off the wind axis, by ``asin(k_h / (2 k_a sin(beat)))``).
+  line-of-sight drifts off the wind axis, by ``asin(k_h / (2 k_a sin(beat)))``). The first call
+  of a new leg has no hysteresis: a leg starts on its better tack (a route's tack or gybe at a
+  waypoint is made there, also downwind, where the two gybes' directions are close and the
+  penalty would hold the old one until the corridor's edge).
 * **Tacking corridor** (ArduPilot ``SAIL_XTRACK_MAX``): once the crosstrack error from the line
   previous waypoint -> current waypoint reaches the half-width ``w``, directions moving towards
   that edge get ``k_c``, and keep it until the boat is back on the line (crosstrack of the
@@ -38,9 +41,25 @@ potential over candidate directions ``theta`` around the circle (every
   any candidate direction: a detour may leave it (otherwise a circle wider than the corridor
   traps the boat between the two), and the boat comes back once past.
 
-Sub-grid refinement: the minimiser is refined by a parabola through it and its two neighbours
-(within half a step), only when both neighbours are feasible, so the result cannot enter a
-no-go sector and ``gamma_r`` does not move in whole steps.
+Current: with ``current_nwu`` given, the candidate directions are courses over ground and the
+sectors, the hysteresis side and the tack are those of the heading that makes each one good in
+the wind over the water (``w - c``): ``s(h) sin(h - theta) = -c_perp`` with ``s`` the polar's
+speed and ``c_perp`` the current's component to the left of ``theta``, the root closest to the
+course, found by a 1° scan of ``h - theta`` within 90° and linear interpolation (the routing
+kernels' current triangle and rule). A course the current does not let the boat make good (no
+root, or no way over ground) is excluded like a no-go direction. Without it the directions are headings and courses alike (still water).
+
+Following a route (:attr:`LocalPlannerParams.follow_sailable_legs`): a router may plan a leg
+closer to the wind than the beat angle (to fetch a mark without a tack) or deeper than the run
+angle, where the polar still has speed. With the option, a bearing there narrows its sector to
+itself for that call, so the boat sails the leg as planned; a bearing where the polar has no
+speed still gives the beat (run) at the sector's edge.
+
+Candidates: the grid of directions and the bearing to the waypoint itself, so a leg that is
+sailable is followed exactly, not along the nearest grid direction (0.5° off, 9 m per km).
+Sub-grid refinement: a grid minimiser is refined by a parabola through it and its two
+neighbours (within half a step), only when both neighbours are feasible, so the result cannot
+enter a no-go sector and ``gamma_r`` does not move in whole steps.
 
 Reference rate ``omega_r``: the finite difference of ``gamma_r`` between calls through a
 first-order low-pass of time constant ``rate_time_constant_s`` (``math.inf`` gives
@@ -76,7 +95,7 @@ from sailopt.boat import Polar
 from sailopt.frames import apparent_wind_body, true_wind_angle
 from sailopt.local.obstacles import LocalPlannerError, MovingCircle, circles_at, cpa_clearance_m
 from sailopt.sail_trim import ardupilot_trim
-from sailopt.units import kn_to_ms, wrap_pi
+from sailopt.units import kn_to_ms, ms_to_kn, wrap_pi
 
 __all__ = [
     "MAX_ANGLE_RAD",
@@ -103,6 +122,12 @@ a forecast's mean wind never comes near it)."""
 
 MAX_ANGLE_RAD = 1.0e6
 """Largest plausible |heading| before wrapping, rad (as the course controller's guard)."""
+
+_DRIFT_STEP_RAD = math.radians(1.0)
+"""Step of the scan of the drift angle (heading - course) in a current, rad."""
+
+_DRIFT_SCAN_RAD = np.arange(-90, 91) * _DRIFT_STEP_RAD
+"""Drift angles scanned for the heading that makes a course good, rad: within 90° of the course."""
 
 _TWS_TABLE_STEP_MS = 0.25
 """Spacing of the true-wind-speed table of beat and run angles built at construction, m/s."""
@@ -162,6 +187,11 @@ class LocalPlannerParams:
     rate_jump_rad : float
         A change of ``gamma_r`` larger than this between two calls resets ``omega_r`` to 0,
         in ``(0, pi]``. Default 15°.
+    follow_sailable_legs : bool
+        When the bearing to the waypoint lies inside a no-go sector but where the polar still
+        has speed (pinching between its first sailing angle and the beat angle, or running
+        deeper than the run angle), narrow that sector to the bearing: the boat sails the leg
+        as a router planned it instead of beating (running) along it. Default False.
     """
 
     attraction_gain: float = 1.0
@@ -182,11 +212,12 @@ class LocalPlannerParams:
     heading_resolution_rad: float = math.radians(1.0)
     rate_time_constant_s: float = 5.0
     rate_jump_rad: float = math.radians(15.0)
+    follow_sailable_legs: bool = False
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "corridor_half_width_m" and value is None:
+            if (f.name == "corridor_half_width_m" and value is None) or f.name == "follow_sailable_legs":
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
                 raise LocalPlannerError(f"{f.name} must be a number, got {value!r}")
@@ -230,6 +261,8 @@ class LocalPlannerParams:
             raise LocalPlannerError(f"heading_resolution_rad must be in (0, 10°], got {self.heading_resolution_rad}")
         if not 0 < self.rate_jump_rad <= math.pi:
             raise LocalPlannerError(f"rate_jump_rad must be in (0, pi], got {self.rate_jump_rad}")
+        if not isinstance(self.follow_sailable_legs, bool):
+            raise LocalPlannerError(f"follow_sailable_legs must be a bool, got {self.follow_sailable_legs!r}")
 
 
 @dataclass(frozen=True)
@@ -278,7 +311,8 @@ class PotentialTerms:
     Parameters
     ----------
     headings_rad : np.ndarray, shape (n,)
-        Candidate directions, NWU yaw, rad, in ``[-pi, pi)``.
+        Candidate directions, NWU yaw, rad, in ``[-pi, pi)``: the grid, then the bearing to the
+        waypoint (last).
     attraction, no_go, obstacle, hysteresis, corridor : np.ndarray, shape (n,)
         The terms of the module docstring; ``no_go`` is ``+inf`` inside the sectors.
     """
@@ -309,6 +343,7 @@ class _State:
     tack: int = 1
     reached: bool = False
     corridor_edge: int = 0
+    new_leg: bool = False
     last: LocalCommand | None = None
     held: int = 0
 
@@ -366,7 +401,6 @@ class PotentialFieldPlanner:
         n = round(2.0 * math.pi / params.heading_resolution_rad)
         self._step_rad = 2.0 * math.pi / n
         self._headings = np.arange(n) * self._step_rad - math.pi
-        self._unit = np.stack([np.cos(self._headings), np.sin(self._headings)], axis=1)
         tws_max = max(float(kn_to_ms(polar.tws_kn[-1])), params.min_tws_ms)
         self._tws_table = np.arange(0.0, tws_max + _TWS_TABLE_STEP_MS, _TWS_TABLE_STEP_MS)
         self._tws_table = self._tws_table[self._tws_table >= params.min_tws_ms]
@@ -376,6 +410,7 @@ class PotentialFieldPlanner:
         self._run_table = polar.best_vmg(self._tws_table, upwind=False)[0] - params.no_go_margin_rad
         if np.any(self._run_table - self._beat_table < 2.0 * self._step_rad):
             raise LocalPlannerError("the no-go margins leave no sailable direction between beat and run angles")
+        self._sailable_table = np.radians(polar.sailing_range_deg(ms_to_kn(self._tws_table)))
         self._state = _State()
 
     @property
@@ -423,6 +458,51 @@ class PotentialFieldPlanner:
             np.interp(tws, self._tws_table, self._run_table)
         )
 
+    def _wind_angles(self, courses: np.ndarray, wind_x: float, wind_y: float,
+                     current: tuple[float, float] | None) -> tuple[np.ndarray, float, np.ndarray]:
+        """Signed TWA (rad) of the heading that makes each course (rad) good, the wind it is sailed in
+        (m/s), and which courses the current lets the boat make good (module docstring, *Current*)."""
+        if current is None:
+            return true_wind_angle(courses, wind_x, wind_y), math.hypot(wind_x, wind_y), np.ones(courses.shape, bool)
+        c_x, c_y = current
+        w_x, w_y = wind_x - c_x, wind_y - c_y
+        tws = math.hypot(w_x, w_y)
+        across = np.cos(courses) * c_y - np.sin(courses) * c_x  # the current's part to the left of the course
+        along = np.cos(courses) * c_x + np.sin(courses) * c_y
+        heading = courses[:, None] + _DRIFT_SCAN_RAD[None, :]
+        speed = self._polar.speed(tws, true_wind_angle(heading, w_x, w_y))
+        f = speed * np.sin(_DRIFT_SCAN_RAD)[None, :] + across[:, None]  # 0: the ground track is the course
+        moving = (speed[:, :-1] > 0.0) & (speed[:, 1:] > 0.0)  # a bracket across a no-go edge is no root
+        brackets = ((np.sign(f[:, :-1]) != np.sign(f[:, 1:])) | (f[:, :-1] == 0.0)) & moving
+        offset = np.abs(_DRIFT_SCAN_RAD[:-1] + 0.5 * _DRIFT_STEP_RAD)  # the root closest to the course wins
+        j = np.argmin(np.where(brackets, offset[None, :], np.inf), axis=1)
+        rows = np.arange(courses.size)
+        found = brackets[rows, j]
+        f0, f1 = f[rows, j], f[rows, j + 1]
+        t = np.divide(f0, f0 - f1, out=np.zeros_like(f0), where=f0 != f1)
+        drift = _DRIFT_SCAN_RAD[j] + t * _DRIFT_STEP_RAD
+        made_good = (speed[rows, j] + t * (speed[rows, j + 1] - speed[rows, j])) * np.cos(drift) + along
+        return true_wind_angle(courses + drift, w_x, w_y), tws, found & (made_good > 0.0)
+
+    def _twa_of(self, course: float, wind_x: float, wind_y: float, current: tuple[float, float] | None) -> float:
+        """Signed TWA (rad) of the heading that makes ``course`` (rad) good (:meth:`_wind_angles`)."""
+        return float(self._wind_angles(np.array([course]), wind_x, wind_y, current)[0][0])
+
+    def _sector_limits(self, tws_ms: float, abs_bearing_twa: float) -> tuple[float, float]:
+        """The no-go limits (rad) of this call: :meth:`no_go_limits_rad`, narrowed to a sailable bearing
+        (``abs_bearing_twa``, rad) with :attr:`LocalPlannerParams.follow_sailable_legs`."""
+        beat, run = self.no_go_limits_rad(tws_ms)
+        if not self._params.follow_sailable_legs:
+            return beat, run
+        tws = max(float(tws_ms), self._params.min_tws_ms)
+        lowest = float(np.interp(tws, self._tws_table, self._sailable_table[0]))
+        highest = float(np.interp(tws, self._tws_table, self._sailable_table[1]))
+        if lowest <= abs_bearing_twa < beat:
+            beat = abs_bearing_twa
+        elif run < abs_bearing_twa <= highest:
+            run = abs_bearing_twa
+        return beat, run
+
     def potential(
         self,
         t_s: float,
@@ -431,6 +511,7 @@ class PotentialFieldPlanner:
         wind_x: float,
         wind_y: float,
         moving_obstacles: Sequence[MovingCircle] = (),
+        current_nwu: tuple[float, float] | None = None,
     ) -> PotentialTerms:
         """The potential over the candidate directions in the planner's current state (unchanged).
 
@@ -441,9 +522,12 @@ class PotentialFieldPlanner:
         x_m, y_m : float
             Boat position, NWU metres.
         wind_x, wind_y : float
-            True wind velocity, NWU, m/s.
+            True wind velocity over ground, NWU, m/s.
         moving_obstacles : sequence of MovingCircle
             Obstacles observed now (positions at ``t_s``).
+        current_nwu : tuple of float, optional
+            Current over ground, NWU, m/s (where the water goes); the no-go sectors are then those
+            of the heading that makes each direction good (module docstring, *Current*).
 
         Returns
         -------
@@ -455,28 +539,28 @@ class PotentialFieldPlanner:
         leg_start = position if state.leg_start is None else state.leg_start
         target = self._waypoints[state.index]
         p = self._params
-        headings = self._headings
         bearing = math.atan2(target[1] - position[1], target[0] - position[0])
+        headings = np.append(self._headings, wrap_pi(bearing))  # the bearing itself is a candidate too
+        unit = np.stack([np.cos(headings), np.sin(headings)], axis=1)
         attraction = -p.attraction_gain * np.cos(headings - bearing)
 
-        tws = math.hypot(wind_x, wind_y)
+        twa, tws, sailable = self._wind_angles(headings, wind_x, wind_y, current_nwu)
         zeros = np.zeros_like(headings)
         if tws > 0.0:
-            twa = true_wind_angle(headings, wind_x, wind_y)
             abs_twa = np.abs(twa)
-            beat, run = self.no_go_limits_rad(tws)
+            beat, run = self._sector_limits(tws, float(abs_twa[-1]))
             depth = np.minimum(abs_twa - beat, run - abs_twa)  # distance outside the nearer sector
             shoulder = p.no_go_band_gain * np.square(np.clip(1.0 - depth / p.no_go_band_rad, 0.0, 1.0))
-            no_go = np.where(depth < 0.0, np.inf, shoulder)
+            no_go = np.where((depth < 0.0) | ~sailable, np.inf, shoulder)
             side = np.where(twa >= 0.0, 1, -1)
         else:
             twa, no_go, side = zeros, zeros, np.ones_like(headings, dtype=int)
 
-        obstacle = self._obstacle_term(t_s, position, tws, twa, moving_obstacles)
+        obstacle = self._obstacle_term(t_s, position, unit, tws, twa, moving_obstacles)
 
         hysteresis = zeros
-        if state.gamma is not None and tws > 0.0:
-            last_side = 1 if float(true_wind_angle(state.gamma, wind_x, wind_y)) >= 0.0 else -1
+        if state.gamma is not None and tws > 0.0 and not state.new_leg:
+            last_side = 1 if self._twa_of(state.gamma, wind_x, wind_y, current_nwu) >= 0.0 else -1
             locked = t_s - state.t_last_tack < p.min_tack_interval_s
             gain = p.tack_lock_gain if locked else p.hysteresis_gain
             hysteresis = np.where(side != last_side, gain, 0.0)
@@ -485,7 +569,7 @@ class PotentialFieldPlanner:
         xte, normal = _crosstrack(leg_start, target, position)
         edge = self._corridor_edge(xte)
         if edge != 0 and normal is not None and not np.any(obstacle > 0.0):
-            corridor = np.where(edge * (self._unit @ normal) > 1e-9, p.corridor_gain, 0.0)
+            corridor = np.where(edge * (unit @ normal) > 1e-9, p.corridor_gain, 0.0)
         return PotentialTerms(headings, attraction, no_go, obstacle, hysteresis, corridor)
 
     def _corridor_edge(self, xte: float) -> int:
@@ -508,6 +592,7 @@ class PotentialFieldPlanner:
         wind_y: float,
         moving_obstacles: Sequence[MovingCircle] = (),
         velocity_nwu: tuple[float, float] | None = None,
+        current_nwu: tuple[float, float] | None = None,
     ) -> LocalCommand:
         """Advance the planner to time ``t_s`` and return the direction to follow and the sail angle.
 
@@ -526,6 +611,10 @@ class PotentialFieldPlanner:
         velocity_nwu : tuple of float, optional
             Measured boat velocity over ground, NWU, m/s, for the apparent wind of the trim law.
             Without it the boat is taken to sail along ``psi_rad`` at its polar speed.
+        current_nwu : tuple of float, optional
+            Current over ground at the boat, NWU, m/s (e.g. from a forecast); ``gamma_r`` is then
+            a course over ground whose heading is outside the no-go sectors of the wind over the
+            water (module docstring, *Current*).
 
         Returns
         -------
@@ -540,6 +629,13 @@ class PotentialFieldPlanner:
                                     f"got {values}") from exc
         if len(velocity) not in (0, 2):
             raise LocalPlannerError(f"velocity_nwu must be (north, west), got {velocity_nwu}")
+        if current_nwu is not None:
+            try:
+                current_nwu = (float(current_nwu[0]), float(current_nwu[1]))
+            except (TypeError, ValueError, IndexError) as exc:
+                raise LocalPlannerError(f"current_nwu must be (north, west) in m/s, got {current_nwu!r}") from exc
+            if not (math.isfinite(math.hypot(*current_nwu)) and math.hypot(*current_nwu) <= MAX_SPEED_MS):
+                raise LocalPlannerError(f"current_nwu must be finite and plausible, got {current_nwu}")
         state = self._state
         if not math.isfinite(t_s):
             raise LocalPlannerError(f"the planner's time must be finite, got {t_s}")
@@ -564,19 +660,21 @@ class PotentialFieldPlanner:
             state.last = LocalCommand(gamma, 0.0, sail, state.index, True, state.tack, xte, "reached")
             return state.last
 
-        terms = self.potential(t_s, x_m, y_m, wind_x, wind_y, moving_obstacles)
+        terms = self.potential(t_s, x_m, y_m, wind_x, wind_y, moving_obstacles, current_nwu)
         total = terms.total
         k = int(np.argmin(total))
-        gamma = float(wrap_pi(self._headings[k] + self._refine(total, k)))
-        tws = math.hypot(wind_x, wind_y)
-        twa = float(true_wind_angle(gamma, wind_x, wind_y))
+        gamma = float(terms.headings_rad[k]) if k == self._headings.size else float(
+            wrap_pi(self._headings[k] + self._refine(total[:-1], k)))
+        c = current_nwu
+        tws = math.hypot(wind_x - c[0], wind_y - c[1]) if c is not None else math.hypot(wind_x, wind_y)
+        twa = self._twa_of(gamma, wind_x, wind_y, c)
         tack = state.tack if tws == 0.0 else (1 if twa >= 0.0 else -1)
 
         mode = "direct"
         bearing = math.atan2(target[1] - y_m, target[0] - x_m)
         if tws > 0.0:
-            beat, run = self.no_go_limits_rad(tws)
-            abs_bearing_twa = abs(float(true_wind_angle(bearing, wind_x, wind_y)))
+            abs_bearing_twa = abs(self._twa_of(bearing, wind_x, wind_y, c))
+            beat, run = self._sector_limits(tws, abs_bearing_twa)
             if abs_bearing_twa < beat:
                 mode = "beat"
             elif abs_bearing_twa > run:
@@ -587,7 +685,7 @@ class PotentialFieldPlanner:
         if terms.obstacle[k] > 0.0:
             mode = "avoid"
         if state.gamma is not None and tws > 0.0:
-            last_twa = float(true_wind_angle(state.gamma, wind_x, wind_y))
+            last_twa = self._twa_of(state.gamma, wind_x, wind_y, c)
             if (last_twa >= 0.0) != (twa >= 0.0):
                 mode = "tack" if abs(last_twa) + abs(twa) < math.pi else "gybe"
                 state.t_last_tack = t_s
@@ -597,6 +695,7 @@ class PotentialFieldPlanner:
 
         omega = self._rate(t_s, gamma)
         state.gamma, state.t_prev, state.omega, state.tack = gamma, t_s, omega, tack
+        state.new_leg = False
         state.last = LocalCommand(gamma, omega, sail, state.index, False, tack, xte, mode)
         return state.last
 
@@ -633,19 +732,22 @@ class PotentialFieldPlanner:
             state.leg_start = target
             state.index += 1
             state.corridor_edge = 0
+            state.new_leg = True
 
     def _obstacle_term(
-        self, t_s: float, position: np.ndarray, tws: float, twa: np.ndarray, moving: Sequence[MovingCircle]
+        self, t_s: float, position: np.ndarray, unit: np.ndarray, tws: float, twa: np.ndarray,
+        moving: Sequence[MovingCircle]
     ) -> np.ndarray:
         """Repulsion of the known circles (propagated to ``t_s``) and the observed ones, per direction.
 
-        The boat is predicted to sail each direction at its polar speed (``tws`` m/s, ``twa`` rad).
+        The boat is predicted to sail each direction (unit vectors ``unit``) at its polar speed
+        (``tws`` m/s, ``twa`` rad).
         """
         circles = np.concatenate([circles_at(self._obstacles, t_s), circles_at(moving, 0.0)])
         if circles.shape[0] == 0:
-            return np.zeros_like(self._headings)
+            return np.zeros(unit.shape[0])
         p = self._params
-        boat_velocity = self._unit * self._polar.speed(tws, twa)[:, None]
+        boat_velocity = unit * self._polar.speed(tws, twa)[:, None]
         rel_vel = circles[None, :, 3:5] - boat_velocity[:, None, :]
         clearance = cpa_clearance_m(circles[:, 0:2] - position, rel_vel, circles[:, 2], p.obstacle_horizon_s)
         clipped = np.maximum(clearance, p.obstacle_min_clearance_m)

@@ -500,11 +500,13 @@ def _nodes(domain: _Domain, region: Region, layout: _Layout, keep: tuple[np.ndar
     """All the nodes: those sampled in ``region`` (:func:`_grow_nodes`), the kept path's and the route points'
     (``p_lat``, ``p_lon``, degrees, last)."""
     s_lat, s_lon, ompl_s = _grow_nodes(domain, region, layout, report)
-    k_lat, k_lon, k_new, k_ids = _kept_path(keep, p_lat, p_lon, float(domain.wind.lon[0]))
+    k_lat, k_lon, k_new, k_ref = _kept_path(keep, p_lat, p_lon, float(domain.wind.lon[0]))
     lat = np.concatenate([s_lat, k_lat[k_new], p_lat])
     lon = np.concatenate([s_lon, k_lon[k_new], p_lon])
     n_sampled, n = s_lat.size, lat.size
-    k_ids = np.where(k_new, n_sampled + np.cumsum(k_new) - 1, n - p_lat.size + k_ids)
+    k_ids = np.where(k_new, n_sampled + np.cumsum(k_new) - 1, np.where(k_ref >= 0, n - p_lat.size + k_ref, -1))
+    repeats = k_ids < 0
+    k_ids[repeats] = k_ids[-1 - k_ref[repeats]]  # the first occurrence is a new node or a route point
     return _Nodes(lat, lon, int(n_sampled), k_ids, ompl_s)
 
 
@@ -528,7 +530,8 @@ def _edges(domain: _Domain, nodes: _Nodes, i: np.ndarray, j: np.ndarray, report:
     i, j = i[ok], j[ok]
     k_ids = nodes.kept
     if k_ids.size > 1:
-        i, j = np.concatenate([i, k_ids[:-1]]), np.concatenate([j, k_ids[1:]])
+        moves = k_ids[:-1] != k_ids[1:]
+        i, j = np.concatenate([i, k_ids[:-1][moves]]), np.concatenate([j, k_ids[1:][moves]])
     return _Edges(i, j, n_candidates, n_land, n_obs)
 
 
@@ -566,13 +569,17 @@ def _stats(nodes: _Nodes, edges: _Edges, degree: np.ndarray, layout: _Layout, re
 
 def _kept_path(keep: tuple[np.ndarray, np.ndarray] | None, p_lat: np.ndarray, p_lon: np.ndarray,
                lon0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The kept path's positions, which of them are new nodes, and the route point each other one is."""
+    """The kept path's positions, which of them are new nodes, and for each other one the route point it is
+    (>= 0) or ``-1 -`` the index of the kept point it repeats."""
     if keep is None:
         return np.empty(0), np.empty(0), np.zeros(0, bool), np.zeros(0, np.int64)
     k_lat = np.asarray(keep[0], dtype=float)
     k_lon = _forecast_lon(np.asarray(keep[1], dtype=float), float(p_lon[0]), lon0)
     same = (np.abs(k_lat[:, None] - p_lat[None, :]) < 1e-9) & (np.abs(k_lon[:, None] - p_lon[None, :]) < 1e-9)
-    return k_lat, k_lon, ~same.any(axis=1), np.argmax(same, axis=1)
+    again = (np.abs(k_lat[:, None] - k_lat[None, :]) < 1e-9) & (np.abs(k_lon[:, None] - k_lon[None, :]) < 1e-9)
+    first = np.argmax(again, axis=1)  # a path through one point twice (it may wait out a shift) has one node there
+    return k_lat, k_lon, ~same.any(axis=1) & (first == np.arange(k_lat.size)), np.where(same.any(axis=1),
+                                                                                     np.argmax(same, axis=1), -1 - first)
 
 
 def _grow_nodes(domain: _Domain, region: Region, layout: _Layout,

@@ -1,11 +1,18 @@
-"""Simulation of the 3-DOF sailboat: wind environment, sensors, RK4 simulator, steady states.
+"""Simulation of the 3-DOF sailboat: wind and current environment, sensors, RK4 simulator, steady states.
 
 Sail trim laws live in :mod:`sailopt.sail_trim`.
 
-Importing this package imports CasADi (and the weather package for forecast winds).
+Importing this package imports CasADi (and the weather package for forecast winds and currents).
 """
 
-from sailopt.sim.environment import ForecastWind, UniformWind, WindProvider
+from sailopt.sim.environment import (
+    CurrentProvider,
+    ForecastCurrent,
+    ForecastWind,
+    UniformCurrent,
+    UniformWind,
+    WindProvider,
+)
 from sailopt.sim.sensors import FaultySensors, Measurement, SensorNoise, Sensors
 from sailopt.sim.simulator import (
     Controller,
@@ -17,7 +24,9 @@ from sailopt.sim.steady import SteadyState, steady_state
 
 __all__ = [
     "Controller",
+    "CurrentProvider",
     "FaultySensors",
+    "ForecastCurrent",
     "ForecastWind",
     "HeadingHoldController",
     "Measurement",
@@ -25,6 +34,7 @@ __all__ = [
     "Sensors",
     "Simulator",
     "SteadyState",
+    "UniformCurrent",
     "UniformWind",
     "WindProvider",
     "rk4_step_function",

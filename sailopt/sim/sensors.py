@@ -132,7 +132,8 @@ class Sensors:
             self._noise.reverse()
         return self._noise.pop()
 
-    def measure(self, t_s: float, state: np.ndarray, awa_rad: float, aws_ms: float, heel_rad: float) -> Measurement:
+    def measure(self, t_s: float, state: np.ndarray, awa_rad: float, aws_ms: float, heel_rad: float,
+                current_nwu: tuple[float, float] | None = None) -> Measurement:
         """Measure a true state.
 
         Parameters
@@ -140,9 +141,13 @@ class Sensors:
         t_s : float
             Time, s.
         state : np.ndarray, shape (6,)
-            True state ``(X, Y, psi, V_long, V_lat, omega)``.
+            True state ``(X, Y, psi, V_long, V_lat, omega)``: position over ground, body velocity
+            through the water.
         awa_rad, aws_ms, heel_rad : float
             True apparent wind angle (rad), speed (m/s) and heel (rad).
+        current_nwu : tuple of float, optional
+            Velocity of the water over ground ``(c_x, c_y)``, NWU, m/s, added to the GPS velocity
+            (which is over ground). None: still water.
 
         Returns
         -------
@@ -152,13 +157,17 @@ class Sensors:
         """
         x, y, psi, v_long, v_lat, omega = state.tolist()
         c, s = math.cos(psi), math.sin(psi)
+        vx, vy = c * v_long - s * v_lat, s * v_long + c * v_lat
+        if current_nwu is not None:
+            vx += current_nwu[0]
+            vy += current_nwu[1]
         e = self._next_noise()
         return Measurement(
             t_s=t_s,
             x_m=x + e[0],
             y_m=y + e[1],
-            vx_ms=c * v_long - s * v_lat + e[2],
-            vy_ms=s * v_long + c * v_lat + e[3],
+            vx_ms=vx + e[2],
+            vy_ms=vy + e[3],
             psi_rad=psi + e[4],
             omega_rads=omega + e[5],
             awa_rad=float(awa_rad) + e[6],
@@ -215,7 +224,8 @@ class FaultySensors(Sensors):
         self.injected = 0
         """Faults injected so far."""
 
-    def measure(self, t_s: float, state: np.ndarray, awa_rad: float, aws_ms: float, heel_rad: float) -> Measurement:
+    def measure(self, t_s: float, state: np.ndarray, awa_rad: float, aws_ms: float, heel_rad: float,
+                current_nwu: tuple[float, float] | None = None) -> Measurement:
         """As :meth:`Sensors.measure`, with the faults due by ``t_s`` applied.
 
         Parameters
@@ -226,6 +236,9 @@ class FaultySensors(Sensors):
             True state ``(X, Y, psi, V_long, V_lat, omega)``.
         awa_rad, aws_ms, heel_rad : float
             True apparent wind angle (rad), speed (m/s) and heel (rad).
+        current_nwu : tuple of float, optional
+            Velocity of the water over ground, NWU, m/s, or None for still water (as
+            :meth:`Sensors.measure`).
 
         Returns
         -------
@@ -233,7 +246,7 @@ class FaultySensors(Sensors):
             The noisy measurement, with the values of every fault due at or before ``t_s`` (and
             not yet injected) in place of the measured ones.
         """
-        m = super().measure(t_s, state, awa_rad, aws_ms, heel_rad)
+        m = super().measure(t_s, state, awa_rad, aws_ms, heel_rad, current_nwu)
         while self._pending and self._pending[0][0] <= t_s:
             m = replace(m, **self._pending.pop(0)[1])
             self.injected += 1

@@ -11,13 +11,22 @@ and the CasADi function itself is called (same numbers, ~7x slower: ``benchmarks
 
 Loop, once per control period ``T_c`` (a multiple of the step ``dt``):
 
-1. the wind provider gives the true wind at the boat (held over the period);
-2. the sensors measure the state (apparent wind and heel from the model);
+1. the wind provider gives the true wind ``w`` at the boat and the optional current provider the
+   current ``c`` (both over ground, held over the period; no provider: ``c = 0``);
+2. the sensors measure the state (apparent wind and heel from the model; GPS velocity over
+   ground, i.e. the water velocity rotated to NWU plus ``c``);
 3. ``controller.step(t, measurement) -> (delta_r, delta_s or None)``; ``None`` sails with the
    simulator's trim law of the measured apparent wind angle; the rudder is clipped to
    ``rudder_max_deg`` and the sheet to ``[0, sail_max_deg]``;
-4. ``T_c / dt`` RK4 steps with the inputs held;
+4. ``T_c / dt`` RK4 steps with the inputs held and the wind over the water ``w - c``, then
+   ``c tau`` added to the positions of the steps (``tau`` the time since the period's start);
 5. an optional ``stop(t, state)`` callback ends the run early (goal reached).
+
+Current. The state's body velocities ``(V_long, V_lat)`` are relative to the water: the hull
+forces depend on them, the sail's on the apparent wind, i.e. the wind over the water minus the
+boat's water velocity. The model is translation invariant (no force depends on ``X, Y``), so
+integrating it in the water's frame (wind ``w - c``) and moving that frame with the water (step
+4) is exact for a current held over the period. The positions ``x, y`` are over ground.
 """
 
 from __future__ import annotations
@@ -43,7 +52,7 @@ from sailopt.dynamics import (
 )
 from sailopt.errors import CodegenError
 from sailopt.sail_trim import ardupilot_trim
-from sailopt.sim.environment import WindProvider
+from sailopt.sim.environment import CurrentProvider, WindProvider
 from sailopt.sim.sensors import Measurement, SensorNoise, Sensors
 from sailopt.units import wrap_pi
 
@@ -252,6 +261,9 @@ class Simulator:
         returns ``None`` for the sail; default :func:`~sailopt.sail_trim.ardupilot_trim`.
     compiled : bool
         Use the compiled C step (default) or CasADi's evaluator.
+    current : CurrentProvider, optional
+        Ocean current over ground (e.g. :class:`~sailopt.sim.environment.UniformCurrent`),
+        sampled at the boat once per control period; None (default): still water.
     """
 
     def __init__(
@@ -265,6 +277,7 @@ class Simulator:
         sensors: Sensors | None = None,
         sail_trim: Callable[[float], float] | None = None,
         compiled: bool = True,
+        current: CurrentProvider | None = None,
     ) -> None:
         if not 0 < dt_s <= 0.05 + 1e-12:
             raise ValueError(f"dt_s must be within (0, 0.05] s (>= 20 Hz), got {dt_s}")
@@ -275,6 +288,7 @@ class Simulator:
         self.params = params
         self.wind = wind
         self.controller = controller
+        self.current = current
         self.dt_s = float(dt_s)
         self.substeps = substeps
         self.control_period_s = substeps * self.dt_s
@@ -282,6 +296,7 @@ class Simulator:
         self.sail_trim = sail_trim if sail_trim is not None else ardupilot_trim
         self._step = _stepper(self.dt_s, substeps, compiled)
         self._theta = params.to_vector()
+        self._tau = self.dt_s * np.arange(1, substeps + 1)[:, None]
 
     def run(
         self,
@@ -309,12 +324,21 @@ class Simulator:
         Returns
         -------
         xarray.Dataset
-            On ``time`` (every RK4 step, s): true state ``x, y, psi, v_long, v_lat, omega``,
-            inputs ``delta_r, delta_s`` (held from that instant), the model outputs ``boom, heel,
-            leeway, awa, aws, course, speed`` (rad, m/s; at each instant with the input held up
-            to it, so at a control instant with the previous command) and the true wind
-            ``wind_x, wind_y``. On
-            ``control_time`` (s): the measurements ``meas_*`` the controller saw.
+            On ``time`` (every RK4 step, s): true state ``x, y, psi, v_long, v_lat, omega``
+            (position over ground, velocities through the water), inputs ``delta_r, delta_s``
+            (held from that instant), the model outputs ``boom, heel, leeway, awa, aws, course,
+            speed`` (rad, m/s; at each instant with the input held up to it, so at a control
+            instant with the previous command; ``leeway``, ``course`` and ``speed`` are through
+            the water, ``awa, aws`` from the wind over the water), the true wind over ground
+            ``wind_x, wind_y``, the current ``current_x, current_y`` (m/s NWU, zero without a
+            current provider) and the course and speed over ground ``cog, sog`` (rad, m/s; equal
+            to ``course, speed`` in still water up to rounding). On ``control_time`` (s): the
+            measurements ``meas_*`` the controller saw.
+
+        Raises
+        ------
+        ValueError
+            The current provider returned a non-finite current.
         """
         n_ctrl = math.floor(duration_s / self.control_period_s + 1e-9)
         n = n_ctrl * self.substeps
@@ -325,11 +349,17 @@ class Simulator:
         traces = np.empty((n + 1, len(TRACE_NAMES)))
         inputs = np.empty((n + 1, 2))
         winds = np.empty((n + 1, 2))
+        currents = np.zeros((n + 1, 2))
         meas = np.empty((n_ctrl, 10))
         states[0] = np.asarray(x0, dtype=float)
         u = np.asarray(u0, dtype=float).copy()
         p = np.concatenate([[0.0, 0.0], self._theta])
-        p[0], p[1] = self.wind.true_wind_nwu(0.0, states[0, 0], states[0, 1])
+        w = self.wind.true_wind_nwu(0.0, states[0, 0], states[0, 1])
+        p[0], p[1] = w
+        current = None if self.current is None else self._current_at
+        if current is not None:
+            c = current(0.0, states[0])
+            p[0], p[1] = w[0] - c[0], w[1] - c[1]
         first = evaluate_outputs(params, states[0], u, p[:2])
         traces[0] = [first[k] for k in TRACE_NAMES]
         sub = self.substeps
@@ -338,14 +368,20 @@ class Simulator:
         controller = self.controller
         true_wind = self.wind.true_wind_nwu
         trim = self.sail_trim
+        tau = self._tau
         for k in range(n_ctrl):
             t = k * self.control_period_s
             i = k * sub
             x = states[i]
             w = true_wind(t, x[0], x[1])
-            p[0], p[1] = w
             y = traces[i]
-            m = measure(t, x, y[0], y[1], y[2])
+            if current is None:
+                p[0], p[1] = w
+                m = measure(t, x, y[0], y[1], y[2])
+            else:
+                c = current(t, x)
+                p[0], p[1] = w[0] - c[0], w[1] - c[1]
+                m = measure(t, x, y[0], y[1], y[2], c)
             meas[k] = (m.t_s, m.x_m, m.y_m, m.vx_ms, m.vy_ms, m.psi_rad, m.omega_rads, m.awa_rad, m.aws_ms,
                        m.heel_rad)
             rudder, sheet = controller.step(t, m)
@@ -358,15 +394,29 @@ class Simulator:
             traces[i + 1:i + sub + 1] = trace
             inputs[i:i + sub] = u
             winds[i:i + sub] = w
+            if current is not None:
+                states[i + 1:i + sub + 1, :2] += tau * c
+                currents[i:i + sub] = c
             if stop is not None and stop(t + self.control_period_s, states[i + sub]):
                 n_ctrl, n = k + 1, i + sub
                 break
         inputs[n] = u
-        winds[n] = p[:2]
-        return self._dataset(states[:n + 1], traces[:n + 1], inputs[:n + 1], winds[:n + 1], meas[:n_ctrl])
+        winds[n] = w
+        if current is not None:
+            currents[n] = c
+        return self._dataset(states[:n + 1], traces[:n + 1], inputs[:n + 1], winds[:n + 1], currents[:n + 1],
+                             meas[:n_ctrl])
+
+    def _current_at(self, t_s: float, state: np.ndarray) -> tuple[float, float]:
+        """The current provider's current at time ``t_s`` (s) and the position of ``state``, m/s NWU."""
+        c_x, c_y = self.current.current_nwu(t_s, state[0], state[1])
+        if not (math.isfinite(c_x) and math.isfinite(c_y)):
+            raise ValueError(f"current provider gave ({c_x}, {c_y}) m/s at t = {t_s:g} s, x = {state[0]:g} m, "
+                             f"y = {state[1]:g} m (NWU); a current must be finite")
+        return float(c_x), float(c_y)
 
     def _dataset(self, states: np.ndarray, traces: np.ndarray, inputs: np.ndarray, winds: np.ndarray,
-                 meas: np.ndarray) -> xr.Dataset:
+                 currents: np.ndarray, meas: np.ndarray) -> xr.Dataset:
         n = states.shape[0]
         time = np.arange(n) * self.dt_s
         out = {key: traces[:, j] for j, key in enumerate(TRACE_NAMES)}
@@ -376,17 +426,25 @@ class Simulator:
             "delta_s": ("time", inputs[:, 1]),
             "wind_x": ("time", winds[:, 0]),
             "wind_y": ("time", winds[:, 1]),
+            "current_x": ("time", currents[:, 0]),
+            "current_y": ("time", currents[:, 1]),
         })
         for key in ("boom", "heel", "leeway", "awa", "aws", "speed"):
             data[key] = ("time", out[key])
         data["course"] = ("time", wrap_pi(out["course"]))
+        cos, sin = np.cos(states[:, 2]), np.sin(states[:, 2])
+        ground_x = cos * states[:, 3] - sin * states[:, 4] + currents[:, 0]
+        ground_y = sin * states[:, 3] + cos * states[:, 4] + currents[:, 1]
+        data["sog"] = ("time", np.hypot(ground_x, ground_y))
+        data["cog"] = ("time", np.arctan2(ground_y, ground_x))
         names = ("x", "y", "vx", "vy", "psi", "omega", "awa", "aws", "heel")
         for j, name in enumerate(names, start=1):
             data[f"meas_{name}"] = ("control_time", meas[:, j])
         ds = xr.Dataset(data, coords={"time": time, "control_time": meas[:, 0]})
         units = {"x": "m", "y": "m", "psi": "rad", "v_long": "m s-1", "v_lat": "m s-1", "omega": "rad s-1",
                  "delta_r": "rad", "delta_s": "rad", "wind_x": "m s-1", "wind_y": "m s-1", "boom": "rad",
-                 "heel": "rad", "leeway": "rad", "awa": "rad", "aws": "m s-1", "speed": "m s-1", "course": "rad"}
+                 "heel": "rad", "leeway": "rad", "awa": "rad", "aws": "m s-1", "speed": "m s-1", "course": "rad",
+                 "current_x": "m s-1", "current_y": "m s-1", "sog": "m s-1", "cog": "rad"}
         for key, unit in units.items():
             ds[key].attrs["units"] = unit
         ds.attrs.update({"frame": "NWU (x north, y west, yaw counter-clockwise from north)",
