@@ -238,15 +238,16 @@ def test_route_outputs_all_or_nothing(failure, workdir, monkeypatch, capsys):
 
 
 def test_mission_outputs_all_or_nothing(workdir, monkeypatch):
-    """The last of the mission's five files fails: the four before it are not left, nor the new folder."""
+    """The last of the mission's six files fails: the five before it are not left, nor the new folder."""
     import sailopt.plotting
 
-    def failing_map(route, **kwargs):
+    def failing_figure(result, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(sailopt.plotting, "plot_route_map", failing_map)
+    monkeypatch.setattr(sailopt.plotting, "plot_mission_timeseries", failing_figure)
     with pytest.raises(OSError, match="disk full"):
-        main(["mission", "--nodes", "200", "--quiet", "--out", "run"])
+        main(["mission", "--start", "45.5,-5.0", "--goal", "45.48,-5.03", "--depart", "2025-11-29T06:00Z",
+              "--nodes", "300", "--quiet", "--out", "run"])
     assert not (workdir / "run").exists()
 
 

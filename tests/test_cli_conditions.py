@@ -101,7 +101,7 @@ def test_routes_in_real_currents_report_them(capsys, shared_data, tmp_path):
         assert column in header
 
 
-def test_the_mission_refuses_what_its_simulator_cannot_sail(capsys, tmp_path):
+def test_the_mission_sails_in_currents_but_refuses_an_engine(capsys, tmp_path):
     import xarray as xr
 
     lat = np.arange(40.0, 50.01, 0.5)
@@ -111,8 +111,12 @@ def test_the_mission_refuses_what_its_simulator_cannot_sail(capsys, tmp_path):
     xr.Dataset({"uo": (("time", "lat", "lon"), zeros, {"units": "m/s"}),
                 "vo": (("time", "lat", "lon"), zeros, {"units": "m/s"})},
                coords={"time": [np.datetime64("2026-01-15T00", "ns")], "lat": lat, "lon": lon}).to_netcdf(path)
-    for extra in (["--currents", str(path), "--currents-hold"], ["--motor-below", "2", "--motor-speed", "5"]):
-        assert main(["mission", "--grib", str(SAMPLE), "--start", "47.3,-3.6", "--goal", "47.2,-3.7", "--quiet",
-                     *extra]) == 2
-        err = capsys.readouterr().err
-        assert "still water without an engine" in err
+    passage = ["mission", "--grib", str(SAMPLE), "--start", "47.3,-3.6", "--goal", "47.2,-3.7", "--json"]
+    assert main([*passage, "--motor-below", "2", "--motor-speed", "5"]) == 2
+    assert "no engine" in capsys.readouterr().err
+    assert main(passage) == 0
+    still = json.loads(capsys.readouterr().out)
+    assert main([*passage, "--currents", str(path), "--currents-hold"]) == 0
+    slack = json.loads(capsys.readouterr().out)  # a current of zero everywhere: the same passage
+    assert slack["reached"] and still["reached"]
+    assert slack["planned_duration_s"] == pytest.approx(still["planned_duration_s"], rel=5e-3)
