@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from sailopt.boat import Polar
@@ -597,3 +597,39 @@ def test_a_new_leg_starts_on_its_own_gybe(twa_deg):
     switched = p.step(1.0, *(wp1 + 1.0), first, *wind)
     assert switched.waypoint_index == 1 and switched.mode == "gybe"
     assert math.degrees(float(true_wind_angle(switched.gamma_r_rad, *wind))) == pytest.approx(-twa_deg, abs=1.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(speed=st.floats(0.0, 0.6), toward=st.floats(-math.pi, math.pi), course=st.floats(-math.pi, math.pi))
+def test_in_a_current_the_heading_makes_the_course_good(speed, toward, course):
+    """The heading the planner reckons with makes the course over ground good (the current triangle)."""
+    wind = wind_to_nwu(TWS_MS, 0.0)
+    current = (speed * math.cos(toward), speed * math.sin(toward))
+    p = PotentialFieldPlanner(POLAR, LocalPlannerParams(), [(1000.0, 0.0)])
+    twa, tws, ok = p._wind_angles(np.array([course]), *wind, current)
+    w_over_water = (wind[0] - current[0], wind[1] - current[1])
+    assume(bool(ok[0]))
+    heading = math.atan2(-w_over_water[1], -w_over_water[0]) + float(twa[0])
+    boat = float(POLAR.speed(tws, twa[0]))
+    ground = (boat * math.cos(heading) + current[0], boat * math.sin(heading) + current[1])
+    across = math.cos(course) * ground[1] - math.sin(course) * ground[0]
+    along = math.cos(course) * ground[0] + math.sin(course) * ground[1]
+    assert abs(across) <= 0.02 * boat + 1e-9 and along > 0.0  # 1° scan, linear between
+
+
+def test_a_cross_current_turns_a_sailable_course_into_a_beat():
+    """Close reaching 8° outside the beat angle in still water; a current setting to windward across it
+    needs a heading inside the no-go zone: the planner then beats instead of steering the bearing."""
+    wind = wind_to_nwu(TWS_MS, 0.0)  # from the north
+    p_still = PotentialFieldPlanner(POLAR, LocalPlannerParams(no_go_margin_rad=0.0, no_go_band_gain=0.0), [(0, 0)])
+    beat = p_still.no_go_limits_rad(TWS_MS)[0]
+    bearing = beat + math.radians(8.0)
+    waypoint = [1000.0 * math.cos(bearing), 1000.0 * math.sin(bearing)]
+    params = LocalPlannerParams(no_go_margin_rad=0.0, no_go_band_gain=0.0)
+    still = PotentialFieldPlanner(POLAR, params, [waypoint]).step(0.0, 0.0, 0.0, bearing, *wind)
+    assert still.gamma_r_rad == pytest.approx(bearing) and still.mode == "direct"
+    leeward = bearing + math.pi / 2  # wind over starboard: the current sets the boat to port, 0.5 m/s
+    current = (0.5 * math.cos(leeward), 0.5 * math.sin(leeward))
+    drifting = PotentialFieldPlanner(POLAR, params, [waypoint]).step(0.0, 0.0, 0.0, bearing, *wind,
+                                                                      current_nwu=current)
+    assert drifting.mode == "beat" and drifting.gamma_r_rad != pytest.approx(bearing)

@@ -47,7 +47,8 @@ the wind over the water (``w - c``): ``s(h) sin(h - theta) = -c_perp`` with ``s`
 speed and ``c_perp`` the current's component to the left of ``theta``, the root closest to the
 course, found by a 1° scan of ``h - theta`` within 90° and linear interpolation (the routing
 kernels' current triangle and rule). A course the current does not let the boat make good (no
-root, or no way over ground) is excluded like a no-go direction. Without it the directions are headings and courses alike (still water).
+root, or no way over ground) is excluded like a no-go direction. Without it the directions are
+headings and courses alike (still water).
 
 Following a route (:attr:`LocalPlannerParams.follow_sailable_legs`): a router may plan a leg
 closer to the wind than the beat angle (to fetch a mark without a tack) or deeper than the run
