@@ -23,6 +23,8 @@ from sailopt.boat import robotic_sailboat_course_polar
 from sailopt.cli import SAMPLE_FORECAST, SAMPLE_MISSION_DEPART, SAMPLE_MISSION_GOAL, SAMPLE_MISSION_START
 from sailopt.closed_loop import MISSION_PLANNER_PARAMS, MISSION_ROUTING, run_mission
 from sailopt.control import ControllerGains, export_controller
+from sailopt.frames import true_wind_angle
+from sailopt.units import ms_to_kn
 from sailopt.weather import CurrentField, open_forecast
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,11 +57,8 @@ def test_the_default_mission_is_a_multi_leg_upwind_passage_through_a_wind_shift(
     assert abs(shift) >= 45.0  # measured: the wind backs ~75° over the mission
     # an upwind section: ten minutes or more close hauled, within 5° of the polar's beat angle
     polar = robotic_sailboat_course_polar()
-    twa = np.degrees(np.abs(np.arctan2(np.sin(ds["course"].values - np.arctan2(-ds["wind_y"].values,
-                                                                                -ds["wind_x"].values)),
-                                       np.cos(ds["course"].values - np.arctan2(-ds["wind_y"].values,
-                                                                                -ds["wind_x"].values)))))
-    beat = polar.beat_angle_deg(np.hypot(ds["wind_x"].values, ds["wind_y"].values) / 0.514444)
+    twa = np.degrees(np.abs(true_wind_angle(ds["course"].values, ds["wind_x"].values, ds["wind_y"].values)))
+    beat = polar.beat_angle_deg(ms_to_kn(np.hypot(ds["wind_x"].values, ds["wind_y"].values)))
     assert np.count_nonzero(np.abs(twa - beat) <= 5.0) * ds.attrs["dt_s"] >= 600.0
 
 

@@ -388,11 +388,12 @@ class HeldCurrent:
 
 
 CLOSED_LOOP_PLANNER_PARAMS = LocalPlannerParams(no_go_margin_rad=math.radians(10.0))
-"""Default local planner settings of :func:`~sailopt.closed_loop.mission.run_mission`: the defaults
-(50 m tacking corridor) with the no-go margin widened from 2° to 10°: the 2° wind-vane error plus
+"""Local planner settings of the scenarios (:mod:`sailopt.closed_loop.scenarios`), which steer with
+the heading polar: the defaults (50 m tacking corridor) with the no-go margin widened from 2° to 10°: the 2° wind-vane error plus
 the 6-9° of leeway close hauled (``tests/test_steady.py``), because the planner's ``gamma_r`` is a
 course for the course controller and the polar's beat angle a heading (module docstring,
-*Beating*)."""
+*Beating*). The mission routes and steers with the course polar instead
+(:data:`~sailopt.closed_loop.mission.MISSION_PLANNER_PARAMS`)."""
 
 
 def closed_loop_gains(params: BoatParams, control_period_s: float, v_crit: float,
