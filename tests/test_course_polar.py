@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sailopt.boat import (
@@ -117,8 +117,12 @@ def test_no_go_zone_is_below_the_smallest_course(tws_kn):
     assert np.all(column[course_table.twa_deg >= smallest] > 0.0)
 
 
+HEADING_TOL_DEG = 1e-6  # the heading root find's tolerance (polar_from_model's course search)
+
+
 @settings(max_examples=15, deadline=None)
 @given(tws_kn=st.floats(2.0, 20.0), heading=st.floats(35.0, 179.5))
+@example(tws_kn=7.0, heading=39.0)  # found 4e-8 deg low by the root find: 1.1e-9 m/s slower (CI, stop 23)
 def test_course_map_inverts_the_heading_map(tws_kn, heading):
     """The heading found for a steady state's course is that state's (or, pinched past the smallest
     course, a higher and faster heading making the same course)."""
@@ -126,8 +130,10 @@ def test_course_map_inverts_the_heading_map(tws_kn, heading):
     state = steady_state(P, tws_ms, heading)
     back = course_steady_state(P, tws_ms, course_angle_deg(state))
     assert course_angle_deg(back) == pytest.approx(course_angle_deg(state), abs=1e-6)
-    assert back.twa_deg >= heading - 1e-6
-    assert back.speed_ms >= state.speed_ms - 1e-9
+    assert back.twa_deg >= heading - HEADING_TOL_DEG
+    # the heading is found to HEADING_TOL_DEG: the speed may fall short by what that much heading is worth
+    speed_slack = abs(steady_state(P, tws_ms, heading - HEADING_TOL_DEG).speed_ms - state.speed_ms)
+    assert back.speed_ms >= state.speed_ms - speed_slack - 1e-12
     if heading >= 45.0:
         assert back.twa_deg == pytest.approx(heading, abs=1e-4)
         assert back.speed_ms == pytest.approx(state.speed_ms, abs=1e-8)
