@@ -30,14 +30,21 @@ Leg model (the route physics of :func:`sailopt.routing.kernels.sail_leg`, with s
     box and time span; the true wind angle on the leg's own side is
     ``a = pi + atan2(-s_k sin d, -cos d)`` with ``d = twd - course`` and ``s_k = +-1`` the graph
     leg's tack (continuous through dead downwind, cut only at dead upwind); the boat speed ``v``
-    comes from a cubic B-spline of the polar over (TWA, TWS).
+    comes from a cubic B-spline of the polar over (TWA, TWS) (:func:`polar_interpolant`).
 Constraints
     * dynamics of every piece ``(tau_{j+1} - tau_j) v = (b_j - a_j) L_k`` (the implicit midpoint
       rule of the pieces the check sails with the explicit one);
     * no-go zone at every piece: ``beat(tws) - 0.5° <= a <= min(run(tws) + 10°, 179.9°)`` with
-      ``beat`` and ``run`` the polar's best-VMG angles (B-splines over TWS), which also keeps the
-      tack side ``s_k``: a leg the wind would turn into the no-go zone while the boat sails it
-      cannot be chosen;
+      ``beat`` and ``run`` the polar's best-VMG angles (B-splines over TWS), and
+      :data:`EDGE_MARGIN_DEG` inside the TWAs the polar has speed at (:func:`_sailing_bounds`),
+      which also keeps the tack side ``s_k``: a leg the wind would turn into the no-go zone while
+      the boat sails it cannot be chosen;
+    * duration of every piece: ``0 <= tau_{j+1} - tau_j <=`` the piece duration its leg was cut
+      with (its value on the starting route when that is longer), so that the wind at a piece's
+      middle stands for the wind along it. Without it a one-piece leg of a few minutes on the
+      graph route grew into one of hours (the legs are bounded only by ``max_piece_m``), sampled
+      at its middle alone: on an upwind passage through a front (the wind backing 70° in 6 h)
+      every refined route had a leg whose start the wind had turned into the no-go zone;
     * ``min_leg_m <= L_k <= (1 - 1e-3) max_piece_m``, so the evaluator never splits a refined
       leg (the margin covers IPOPT's constraint tolerance);
     * land and obstacles: at points spaced ``sample_step_m`` along every leg that can reach
@@ -46,7 +53,8 @@ Constraints
       cubic B-spline) must stay above ``land_margin_m`` plus a buffer (half a sample step and
       four raster cells), or above its value on the graph route when that is smaller. When the
       exact check below still finds land, the program is solved once more with 3x denser
-      samples and twice the buffer.
+      samples, twice the buffer and the raster not subsampled (whose 2x subsampling smooths
+      islets away: the Molene archipelago, ~1 km off a refined leg).
 
 Sailing conditions
 ------------------
@@ -163,8 +171,17 @@ RUN_MARGIN_DEG = 10.0
 MAX_TWA_DEG = 179.9
 """Largest true wind angle of a refined leg, degrees: keeps every leg on its own side of dead downwind."""
 
+EDGE_MARGIN_DEG = 2.5
+"""How far inside the polar's sailing range (the TWAs with speed; at the top only where that ends
+short of 180°) the program keeps every piece, degrees. A polar cut at an angle has its best-VMG
+angle at the cut: a piece there, a little off in the program's smooth wind or turned by it within
+the piece, is becalmed in the physics. Measured on eight downwind GFS passages of the course polar
+with no speed 0.001° beyond 175° (the mission's dead-run cut): with 1° one refined route kept a
+becalmed leg and four needed a second solve; with 2.5° none (each 1.3-2.9% faster than the graph)."""
+
 LAND_ATTEMPTS = 2
-"""Solves tried when the refined route touches land or an obstacle (each with 3x denser samples, 2x buffer)."""
+"""Solves tried when the refined route touches land or an obstacle (each with 3x denser samples, 2x buffer,
+the land raster not subsampled)."""
 
 PHYSICS_ATTEMPTS = 2
 """Extra solves when a refined leg cannot be sailed in the route physics (the wind turns into the
@@ -174,7 +191,7 @@ physics' own pieces (``kernels.piece_limits``) and the program is solved again."
 _LAND_REJECTION = "rejected: refined route touches"
 
 _LAND_COARSEN = 2
-"""Land raster cells merged per axis for the smooth distance of the program."""
+"""Land raster cells merged per axis for the smooth distance of the program (1 when solved again for land)."""
 
 _DEG = math.pi / 180.0
 _HELD_COLUMNS = 3
@@ -492,8 +509,14 @@ def current_interpolant(currents: CurrentField, t0_s: float, t1_s: float,
     return _bspline("sailopt_current", [t_axis, lat_axis, lon_axis], values), int(missing.sum())
 
 
+_MIN_ROW_GAP_DEG = 1e-6
+"""Rows of the polar spline closer than this (degrees) to the row before are left out (the spline's
+points must be distinct; a table may have rows that float noise alone tells apart)."""
+
+
 def _polar_rows(polar: Any, tws_kn: np.ndarray) -> np.ndarray:
-    """TWA rows of the polar spline: the table's from 5° below its lowest beat angle over ``tws_kn``, to 180°."""
+    """TWA rows of the polar spline: the table's from 5° below its lowest beat angle over ``tws_kn``, to 180°
+    (rows within :data:`_MIN_ROW_GAP_DEG` of the one before left out)."""
     beat = polar.beat_angle_deg(tws_kn)
     lowest_beat = float(np.min(beat[tws_kn > 0])) if np.any(tws_kn > 0) else 0.0
     rows = np.asarray(polar.twa_deg, dtype=float)
@@ -502,17 +525,53 @@ def _polar_rows(polar: Any, tws_kn: np.ndarray) -> np.ndarray:
     rows = rows[rows >= lo_row]
     if rows[-1] < 180.0:
         rows = np.concatenate([rows, [180.0]])
-    return rows
+    kept = [rows[0]]
+    for row in rows[1:]:
+        if row - kept[-1] >= _MIN_ROW_GAP_DEG:
+            kept.append(row)
+    kept[-1] = rows[-1]
+    return np.asarray(kept)
+
+
+_RANGE_STEP_DEG = 0.01
+"""Spacing of the TWA grid (degrees, table rows added) on which :func:`_range_edges` finds the sailing range."""
+
+
+def _range_edges(polar: Any, tws_kn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where the program's view of the polar's sailing range begins and ends at each TWS of ``tws_kn``
+    (knots), degrees: :data:`EDGE_MARGIN_DEG` above the smallest TWA with speed and not below the
+    first table row with speed (the cell before it ramps up from none, which a cubic spline
+    cannot follow: it would ring beyond it); likewise at the largest TWA with speed where that is
+    short of 180° (else 180). The range is found on a grid of :data:`_RANGE_STEP_DEG` with the
+    table rows added (so within it); 0 and 180 where there is no speed at all."""
+    tws = np.asarray(tws_kn, dtype=float)[:, None]
+    rows = np.asarray(polar.twa_deg, dtype=float)
+    grid = np.union1d(np.arange(round(180.0 / _RANGE_STEP_DEG) + 1) * _RANGE_STEP_DEG, rows)
+    moving, sailing_rows = polar.speed_kn(tws, grid[None, :]) > 0.0, polar.speed_kn(tws, rows[None, :]) > 0.0
+    some = moving.any(axis=1)
+
+    def last(mask: np.ndarray) -> np.ndarray:
+        return mask.shape[1] - 1 - np.argmax(mask[:, ::-1], axis=1)
+
+    low = np.maximum(grid[np.argmax(moving, axis=1)] + EDGE_MARGIN_DEG, rows[np.argmax(sailing_rows, axis=1)])
+    highest = grid[last(moving)]
+    high = np.where(highest < 180.0, np.minimum(highest - EDGE_MARGIN_DEG, rows[last(sailing_rows)]), 180.0)
+    return np.where(some, low, 0.0), np.where(some, high, 180.0)
 
 
 def polar_interpolant(polar: Any) -> tuple[Any, Any, Any]:
     """Cubic B-splines of the polar and of its best-VMG angles, as CasADi Functions.
 
     The boat speed spline interpolates the polar (with :meth:`Polar.speed_kn`'s rules) at its
-    table rows from a little below its lowest beat angle up to 180°, mirrored beyond 180° so it
-    is smooth through dead downwind; below that row it falls linearly to 0 at 0° (the no-go zone
-    is kept out by the constraints, not by the spline). Above the last TWS column the table is
-    held (over three more columns, then the TWS is clamped).
+    table rows from a little below its lowest beat angle up to 180° (and
+    :data:`POLAR_SPLINE_KNOTS` points per cell), mirrored beyond 180° so it is smooth through dead
+    downwind; below that row it falls linearly to 0 at 0° (the no-go zone is kept out by the
+    constraints, not by the spline). At each TWS, closer than :data:`EDGE_MARGIN_DEG` to the edges
+    of the TWAs with speed, it takes the polar's value at that distance: a polar cut at an angle
+    (no speed 0.001° beyond it) has a step there, through which the cubic spline swung by
+    hundreds of knots; the constraints keep the program that far inside
+    (:func:`_sailing_bounds`). Above the last TWS column the table is held (over three more
+    columns, then the TWS is clamped).
 
     Parameters
     ----------
@@ -536,29 +595,62 @@ def polar_interpolant(polar: Any) -> tuple[Any, Any, Any]:
     step = cols[-1] - cols[-2] if cols.size > 1 else cols[-1]
     tws = np.concatenate([cols, cols[-1] + step * np.arange(1, _HELD_COLUMNS + 1)])
     rows = _polar_rows(polar, tws)
-    table = polar.speed_kn(tws[None, :], rows[:, None])
+    twa_axis = _refine_axis(rows, np.zeros((rows.size, 1)), 0, POLAR_SPLINE_KNOTS)[0]
+    tws_axis = _refine_axis(tws, np.zeros((tws.size, 1)), 0, POLAR_SPLINE_KNOTS)[0]
+    low, high = _range_edges(polar, tws_axis)
+    table = polar.speed_kn(tws_axis[None, :], np.clip(twa_axis[:, None], low[None, :], high[None, :]))
     if rows[0] > 0:
-        below = np.linspace(0.0, rows[0], 4)[:-1]
+        below = np.linspace(0.0, rows[0], 3 * POLAR_SPLINE_KNOTS + 1)[:-1]
         below_values = below[:, None] / rows[0] * table[:1]
     else:
-        below, below_values = np.empty(0), np.empty((0, tws.size))
-    grid = np.concatenate([below, rows, 360.0 - rows[-2::-1], 360.0 - below[::-1]])
+        below, below_values = np.empty(0), np.empty((0, tws_axis.size))
+    grid = np.concatenate([below, twa_axis, 360.0 - twa_axis[-2::-1], 360.0 - below[::-1]])
     values = np.vstack([below_values, table, table[-2::-1], below_values[::-1]])
-    grid, values = _refine_axis(grid, values, 0, POLAR_SPLINE_KNOTS)
-    tws_axis, values = _refine_axis(tws, values, 1, POLAR_SPLINE_KNOTS)
     table_fn = _bspline("sailopt_polar_table", [grid, tws_axis], values[:, :, None])
     q = ca.MX.sym("q", 2)
     speed = ca.Function("sailopt_polar", [q], [table_fn(ca.vertcat(q[0], ca.fmin(ca.fmax(q[1], 0.0), tws[-1])))])
     positive = cols[cols > 0]
+    beat = _column_spline("beat", polar.beat_angle_deg(positive), positive, step)
+    run = _column_spline("run", polar.run_angle_deg(positive), positive, step)
+    return speed, beat, run
+
+
+def _column_spline(name: str, values: np.ndarray, positive: np.ndarray, step: float) -> Any:
+    """``fn(tws_kn)``: a cubic B-spline (CasADi Function) through ``values`` at the TWS columns ``positive``
+    (knots), held over :data:`_HELD_COLUMNS` columns of ``step`` (knots) either side, then clamped."""
+    import casadi as ca
+
     axis = np.concatenate([positive[0] - step * np.arange(_HELD_COLUMNS, 0, -1), positive,
                            positive[-1] + step * np.arange(1, _HELD_COLUMNS + 1)])
-    splines = []
+    held = np.concatenate([np.full(_HELD_COLUMNS, values[0]), values, np.full(_HELD_COLUMNS, values[-1])])
+    fn = _bspline(f"sailopt_{name}_table", [axis], held[:, None])
     w = ca.MX.sym("w")
-    for name, angles in (("beat", polar.beat_angle_deg(positive)), ("run", polar.run_angle_deg(positive))):
-        held = np.concatenate([np.full(_HELD_COLUMNS, angles[0]), angles, np.full(_HELD_COLUMNS, angles[-1])])
-        fn = _bspline(f"sailopt_{name}_table", [axis], held[:, None])
-        splines.append(ca.Function(f"sailopt_{name}", [w], [fn(ca.fmin(ca.fmax(w, axis[0]), axis[-1]))]))
-    return speed, splines[0], splines[1]
+    return ca.Function(f"sailopt_{name}", [w], [fn(ca.fmin(ca.fmax(w, axis[0]), axis[-1]))])
+
+
+def _sailing_bounds(polar: Any) -> tuple[Any, Any]:
+    """The program's bounds on a piece's TWA (degrees), CasADi Functions of the TWS (knots).
+
+    ``lower(tws)``: the beat angle less :data:`BEAT_SLACK_DEG`, and no closer than
+    :data:`EDGE_MARGIN_DEG` to the smallest TWA with speed; ``upper(tws)``: the run angle plus
+    :data:`RUN_MARGIN_DEG`, at most :data:`MAX_TWA_DEG`, and no closer than
+    :data:`EDGE_MARGIN_DEG` to the largest TWA with speed when that is short of 180°
+    (:func:`_range_edges`). Per TWS column, splined as :func:`polar_interpolant`'s best-VMG
+    angles (between two columns a bilinear polar sails wherever either column does, so the
+    interpolated edges lie inside its range).
+    """
+    import casadi as ca
+
+    cols = np.asarray(polar.tws_kn, dtype=float)
+    positive = cols[cols > 0]
+    step = cols[-1] - cols[-2] if cols.size > 1 else cols[-1]
+    low, high = _range_edges(polar, positive)
+    beat, run = polar.no_go_deg(positive)
+    upper_fn = _column_spline("upper", np.minimum(np.minimum(run + RUN_MARGIN_DEG, high), MAX_TWA_DEG), positive,
+                              step)
+    w = ca.MX.sym("w")
+    return (_column_spline("lower", np.maximum(beat - BEAT_SLACK_DEG, low), positive, step),
+            ca.Function("sailopt_upper", [w], [ca.fmin(upper_fn(w), MAX_TWA_DEG)]))
 
 
 def _signed_distance(
@@ -597,9 +689,8 @@ def _signed_distance(
     return lat_c, lon_c, np.where(blocked, -inside, outside)
 
 
-def _land_spline(lat_c: np.ndarray, lon_c: np.ndarray, dist: np.ndarray, cap_m: float) -> Any:
-    """Smooth signed distance: capped, subsampled by ``_LAND_COARSEN``, Gaussian-smoothed, cubic B-spline (km)."""
-    k = _LAND_COARSEN
+def _land_spline(lat_c: np.ndarray, lon_c: np.ndarray, dist: np.ndarray, cap_m: float, k: int) -> Any:
+    """Smooth signed distance: capped, subsampled by ``k``, Gaussian-smoothed, cubic B-spline (km)."""
     coarse = gaussian_filter(np.minimum(dist, cap_m)[::k, ::k] / 1000.0, sigma=1.0, mode="nearest")
     return _bspline("sailopt_land", [lat_c[::k], lon_c[::k]], coarse[:, :, None])
 
@@ -780,8 +871,8 @@ class _Settings:
     (s), land margin ``margin_m``, IPOPT's ``max_iter`` and ``max_wall_time_s``, the longest leg
     ``piece_m`` and trust radius ``radius_m`` (m), the land sample spacing ``sample_step_m`` (m), the
     program's and the physics' piece durations ``piece_s``, ``dense_piece_s`` (s), the graph route's
-    fine-step time ``graph_check_s`` (s), the land buffer's ``buffer_scale``, the legs cut like the
-    physics, ``dense_legs``, and the sailing ``conditions``."""
+    fine-step time ``graph_check_s`` (s), the land buffer's ``buffer_scale`` and raster subsampling
+    ``land_coarsen``, the legs cut like the physics, ``dense_legs``, and the sailing ``conditions``."""
 
     tack_s: float
     gybe_s: float
@@ -795,6 +886,7 @@ class _Settings:
     dense_piece_s: float
     graph_check_s: float = math.inf
     buffer_scale: float = 1.0
+    land_coarsen: int = _LAND_COARSEN
     dense_legs: frozenset[int] = frozenset()
     conditions: SailingConditions = STILL_WATER
 
@@ -810,24 +902,26 @@ def _solve(
     denser land samples (up to :data:`LAND_ATTEMPTS` solves). Returns the last result and the
     settings that produced it.
     """
-    land_tries = 0
+    land_tries = physics_tries = 0
     while True:
         stats["attempts"] = stats.get("attempts", 0) + 1
         try:
             refined, reason = _refine(route, wind, polar, land, obstacles, settings, stats, start)
         except _Unsailable as exc:
-            if len(settings.dense_legs) >= PHYSICS_ATTEMPTS * 3:
+            if physics_tries == PHYSICS_ATTEMPTS:
                 raise
+            physics_tries += 1
             _LOG.debug("refined leg %d cannot be sailed; the program samples it like the physics", exc.leg)
-            settings = dataclasses.replace(settings, dense_legs=settings.dense_legs | {exc.leg - 1, exc.leg,
-                                                                                       exc.leg + 1})
+            legs = (route if start is None else start).n_waypoints - 1
+            settings = dataclasses.replace(settings, dense_legs=settings.dense_legs | {
+                k for k in (exc.leg - 1, exc.leg, exc.leg + 1) if 0 <= k < legs})
             continue
         land_tries += 1
         if not reason.startswith(_LAND_REJECTION) or land_tries == LAND_ATTEMPTS:
             return refined, reason, settings
         _LOG.debug("refined route touches land or an obstacle; denser land samples")
         settings = dataclasses.replace(settings, sample_step_m=settings.sample_step_m / 3.0,
-                                       buffer_scale=2.0 * settings.buffer_scale)
+                                       buffer_scale=2.0 * settings.buffer_scale, land_coarsen=1)
 
 
 def _split_long_legs(route: Route, wind: Any, polar: Any, cfg: _Settings) -> Route:
@@ -1231,10 +1325,11 @@ class _Program:
     (``s_lat`` degrees per unit), then their longitudes (``s_lon``), then the pieces' inner times
     and the waypoints' times, both over ``duration_h`` (the starting route's duration, h; the last
     one is the cost). ``lat``, ``lon`` are every waypoint as a row of expressions (degrees);
-    ``margins`` the pieces' scaled margins to the beat and to the run angle (2 x pieces); ``g``,
+    ``margins`` the pieces' scaled margins to the lower and the upper TWA bound (2 x pieces); ``g``,
     ``lbg``, ``ubg`` the constraint blocks (piece dynamics, beat margins, run margins, leg
     lengths, then the sailing conditions' blocks of :func:`_conditions_piece`, one row per
-    piece each) and their bounds; ``pieces`` the cut of the legs. With currents, ``n_drift``
+    piece each) and their bounds; ``pieces`` the cut of the legs; ``spans`` every piece's
+    duration over its ``pieces.span_h`` (kept in [0, 1] by :func:`_solve_program`). With currents, ``n_drift``
     drift angles (one per piece, over 90°, in [-1, 1]) follow the longitudes among the
     variables, and the first conditions' block is the current triangle (an equality).
     """
@@ -1250,6 +1345,7 @@ class _Program:
     g: list[Any]
     lbg: list[np.ndarray]
     ubg: list[np.ndarray]
+    spans: Any
     n_drift: int = 0
 
     @property
@@ -1268,9 +1364,11 @@ def _program(start: Route, area: _Area, polar: Any, cfg: _Settings) -> _Program:
     """
     import casadi as ca
 
-    speed_fn, beat_fn, run_fn = polar_interpolant(cfg.conditions.boat_polar(polar))
+    boat = cfg.conditions.boat_polar(polar)
+    speed_fn = polar_interpolant(boat)[0]
+    lower_fn, upper_fn = _sailing_bounds(boat)
     pieces = _pieces(start, cfg)
-    piece_fn, length_fn = _piece_functions(area.wind_fn, speed_fn, beat_fn, run_fn, cfg.piece_m, area.model)
+    piece_fn, length_fn = _piece_functions(area.wind_fn, speed_fn, lower_fn, upper_fn, cfg.piece_m, area.model)
     n, free = start.n_waypoints, area.free
     s_lat = np.maximum(area.lat_hi[free] - area.lat_lo[free], 1e-9)
     s_lon = np.maximum(area.lon_hi[free] - area.lon_lo[free], 1e-9)
@@ -1303,7 +1401,8 @@ def _program(start: Route, area: _Area, polar: Any, cfg: _Settings) -> _Program:
         g.append(ca.vec(out[row, :]))
         lbg.append(np.zeros(n_p))
         ubg.append(np.zeros(n_p) if n_drift and row == 3 else np.full(n_p, np.inf))  # the triangle: = 0
-    return _Program(xv, lat_m, lon_m, s_lat, s_lon, duration_h, pieces, margins, g, lbg, ubg, n_drift)
+    spans = ca.vec((ca.horzcat(*tau_b) - ca.horzcat(*tau_a)) / ca.DM(pieces.span_h).T)
+    return _Program(xv, lat_m, lon_m, s_lat, s_lon, duration_h, pieces, margins, g, lbg, ubg, spans, n_drift)
 
 
 def _piece_times(start: Route, pieces: _Pieces, xv: Any, first: int, duration_h: float,
@@ -1365,9 +1464,9 @@ def _clearance(program: _Program, area: _Area, obstacles: Obstacles | None, cfg:
     sd = _signed_distance(raster_box, exact_land, obstacles, step)
     if sd is None:
         return None
-    buffer = cfg.buffer_scale * (0.5 * cfg.sample_step_m + (2.0 + _LAND_COARSEN) * step * M_PER_DEG_LAT)
+    buffer = cfg.buffer_scale * (0.5 * cfg.sample_step_m + (2.0 + cfg.land_coarsen) * step * M_PER_DEG_LAT)
     reach = math.sqrt(2.0) * cfg.radius_m + cfg.margin_m + buffer
-    dist_fn = _land_spline(*sd, cap_m=reach + cfg.sample_step_m)
+    dist_fn = _land_spline(*sd, cap_m=reach + cfg.sample_step_m, k=cfg.land_coarsen)
     per_leg = max(1, math.ceil(cfg.piece_m / cfg.sample_step_m))
     frac = (np.arange(per_leg) + 0.5) / per_leg
     k_of = np.repeat(np.arange(n - 1), per_leg)
@@ -1482,7 +1581,12 @@ def _solve_program(program: _Program, clearance: _Constraints | None, area: _Are
         for block, values in enumerate(np.split(rows.ravel(), len(program.g) - 4), start=4):
             if np.all(np.isinf(ubg[block])):
                 lbg[block] = np.minimum(lbg[block], values)
-    g_parts = list(program.g)
+    # every piece within the duration its leg was cut with: its middle's wind must stand for the
+    # wind along it (a one-piece leg stretched over hours misses a front's turn into the no-go zone)
+    spans = np.asarray(ca.Function("sailopt_start_spans", [program.x], [program.spans])(x0)).ravel()
+    g_parts = [*program.g, program.spans]
+    lbg.append(np.zeros(n_p))
+    ubg.append(np.maximum(1.0, spans))
     if clearance is not None:
         g_parts.append(clearance.g)
         lbg.append(clearance.lb)
@@ -1527,8 +1631,9 @@ def _solution_waypoints(program: _Program, area: _Area, x_opt: np.ndarray,
 class _Pieces:
     """How the program cuts the legs into pieces (the route physics' pieces, fixed in number).
 
-    ``count[k]`` pieces for leg ``k``; per piece, its ``leg`` and the fractions ``frac_a`` ..
-    ``frac_b`` of the leg it covers; ``inner_times_h`` the starting values of the piece times
+    ``count[k]`` pieces for leg ``k``; per piece, its ``leg``, the fractions ``frac_a`` ..
+    ``frac_b`` of the leg it covers and the longest time it may take, ``span_h`` (h: the piece
+    duration its leg was cut with); ``inner_times_h`` the starting values of the piece times
     inside the legs (h after departure, leg by leg).
     """
 
@@ -1537,6 +1642,7 @@ class _Pieces:
     frac_a: np.ndarray
     frac_b: np.ndarray
     inner_times_h: np.ndarray
+    span_h: np.ndarray
 
 
 PROGRAM_PIECES_PER_STEP = 4
@@ -1581,7 +1687,7 @@ def _pieces(start: Route, cfg: _Settings) -> _Pieces:
     inner = j > 0
     begin = elapsed[:-1] + f_s
     inner_times = (begin[leg] + frac_a * under_way[leg])[inner] / 3600.0
-    return _Pieces(count, leg, frac_a, frac_b, inner_times)
+    return _Pieces(count, leg, frac_a, frac_b, inner_times, piece_s[leg] / 3600.0)
 
 
 SOG_MIN_MS = 0.05
@@ -1622,15 +1728,16 @@ class _PieceModel:
         return 2 * self.drift_variables + self.limit_rows
 
 
-def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, piece_m: float,
+def _piece_functions(wind_fn: Any, speed_fn: Any, lower_fn: Any, upper_fn: Any, piece_m: float,
                      model: _PieceModel | None = None) -> tuple[Any, Any]:
     """CasADi Functions of one piece (the route physics' midpoint rule) and of one leg's length.
 
     ``piece([lat1, lon1, lat2, lon2, fa, fb, ta, tb, side])`` for the piece ``fa..fb`` of the leg
     ``(lat1, lon1) -> (lat2, lon2)`` (degrees) sailed from ``ta`` to ``tb`` (h after departure) on
     the tack ``side`` (+-1) gives the scaled residual ``((tb - ta) v - (fb - fa) L) / piece_m``
-    (``v`` the polar speed at the piece's middle, at the middle time) and the scaled margins to
-    the beat and run angles there. ``length([lat1, lon1, lat2, lon2])`` is ``L / piece_m``. The
+    (``v`` the polar speed at the piece's middle, at the middle time) and the scaled margins
+    ``twa - lower(tws)``, ``upper(tws) - twa`` (/10°) there (``lower_fn``, ``upper_fn``:
+    :func:`_sailing_bounds`). ``length([lat1, lon1, lat2, lon2])`` is ``L / piece_m``. The
     geometry (``L``, the middle point and the course there) is :func:`sailopt.geo.leg_point_casadi`.
     With a ``model`` (currents, limits or motoring: :func:`_conditions_piece`) ``v`` is the speed
     over the ground, ``p`` has a 10th entry with currents (the drift angle) and further rows
@@ -1640,7 +1747,7 @@ def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, pie
 
     p = ca.MX.sym("p", 9 + (0 if model is None else model.drift_variables))
     if model is not None:
-        piece = ca.Function("sailopt_piece", [p], [_conditions_piece(p, wind_fn, speed_fn, beat_fn, run_fn, piece_m,
+        piece = ca.Function("sailopt_piece", [p], [_conditions_piece(p, wind_fn, speed_fn, lower_fn, upper_fn, piece_m,
                                                                      model)])
     else:
         length, lat_m, lon_m, sin_c, cos_c = leg_point_casadi(p[0], p[1], p[2], p[3], 0.5 * (p[4] + p[5]))
@@ -1653,8 +1760,8 @@ def _piece_functions(wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, pie
         tws_kn = tws / KNOT_MS
         bsp = speed_fn(ca.vertcat(twa, tws_kn)) * KNOT_MS
         dyn = (p[7] - p[6]) * 3600.0 * bsp - (p[5] - p[4]) * length
-        low = twa - (beat_fn(tws_kn) - BEAT_SLACK_DEG)
-        high = ca.fmin(run_fn(tws_kn) + RUN_MARGIN_DEG, MAX_TWA_DEG) - twa
+        low = twa - lower_fn(tws_kn)
+        high = upper_fn(tws_kn) - twa
         piece = ca.Function("sailopt_piece", [p], [ca.vertcat(dyn / piece_m, low / 10.0, high / 10.0)])
     q = ca.MX.sym("q", 4)
     leg_length = distance_m_casadi(q[0], q[1], q[2], q[3])
@@ -1666,7 +1773,7 @@ LIMIT_INSET = 1e-3
 few minutes, the program at its pieces' middles and ends)."""
 
 
-def _conditions_piece(p: Any, wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn: Any, piece_m: float,
+def _conditions_piece(p: Any, wind_fn: Any, speed_fn: Any, lower_fn: Any, upper_fn: Any, piece_m: float,
                       model: _PieceModel) -> Any:
     """The rows of one piece under sailing conditions (``p`` as in :func:`_piece_functions`, plus
     ``p[9]``, the drift angle in rad, with currents).
@@ -1678,8 +1785,8 @@ def _conditions_piece(p: Any, wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn:
     must make good its length, and ``s sin d + b = 0`` (``b`` the current to the right of the
     course: the current triangle) holds ``d``. With motoring, ``s`` switches smoothly (a logistic
     of width :data:`MOTOR_BLEND_KN`) to the engine's speed where the polar's is below
-    ``motor_below_kn``. Rows: the dynamics, the margins to the beat and run angles at the
-    heading, then (with currents) the triangle's residual (m/s, an equality) and the speed over
+    ``motor_below_kn``. Rows: the dynamics, the margins to the bounds ``lower_fn``, ``upper_fn``
+    (:func:`_sailing_bounds`) at the heading, then (with currents) the triangle's residual (m/s, an equality) and the speed over
     the ground above :data:`SOG_MIN_MS` (m/s), then the limits' margins at the piece's middle
     and at its end (:data:`LIMIT_INSET` inside): TWS over the water (/10 kn), gust (/10 kn),
     wave height (m).
@@ -1724,8 +1831,8 @@ def _conditions_piece(p: Any, wind_fn: Any, speed_fn: Any, beat_fn: Any, run_fn:
         stw, twa = through_water(sin_c, cos_c)
         sog = stw
     dyn = (p[7] - p[6]) * 3600.0 * sog - (p[5] - p[4]) * length
-    low = twa - (beat_fn(tws_kn) - BEAT_SLACK_DEG)
-    high = ca.fmin(run_fn(tws_kn) + RUN_MARGIN_DEG, MAX_TWA_DEG) - twa
+    low = twa - lower_fn(tws_kn)
+    high = upper_fn(tws_kn) - twa
     rows = [dyn / piece_m, low / 10.0, high / 10.0]
     if model.current_fn is not None:
         rows += [stw * sin_drift + right, sog - SOG_MIN_MS]
