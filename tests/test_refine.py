@@ -164,22 +164,28 @@ def test_real_forecast_round_ushant_never_slower_never_on_land(shared_data, clas
             assert not mask.segments_on_land(r.lat[:-1], r.lon[:-1], r.lat[1:], r.lon[1:]).any()
 
 
+PIECE_M = 4000.0
+"""Longest refined leg in the piece-length test, m."""
+
+
 def test_refined_legs_at_the_piece_length_are_not_split(shared_data):
     # Coastal ECMWF wind off southern Brittany: the program pushes legs to the piece length, and a
-    # leg a hair longer would be split and sailed in other wind (here: into the no-go zone).
+    # leg a hair longer would be split and sailed in other wind (here: into the no-go zone). The
+    # piece length is set below what a leg's pieces may take in time (a leg's pieces are bounded in
+    # duration too), so that the length bound is the one the program meets.
     path = shared_data / "grib" / "ecmwf-ifs-0p25-brittany-2026022712.grb2"
     if not path.is_file():
         pytest.skip(f"{path} not found")
     wind = open_forecast([path])
     polar = robotic_sailboat_polar()
     graph = plan_route(wind, polar, [(47.5, -3.3), (48.6, -5.2)], wind.time[0], tack_time_s=120.0, refine=False).route
-    res = refine_route(graph, wind, polar, tack_time_s=120.0, gybe_time_s=40.0)
+    res = refine_route(graph, wind, polar, tack_time_s=120.0, gybe_time_s=40.0, max_piece_m=PIECE_M)
     check_result(res)
     assert res.refined_route is not None, res.reason
     legs = distance_m(res.refined_route.lat[:-1], res.refined_route.lon[:-1],
                       res.refined_route.lat[1:], res.refined_route.lon[1:])
-    assert legs.max() < wind.resolution_deg * refine_mod.M_PER_DEG_LAT
-    assert legs.max() > 0.99 * wind.resolution_deg * refine_mod.M_PER_DEG_LAT  # the bound was active
+    assert legs.max() < PIECE_M
+    assert legs.max() > 0.99 * PIECE_M  # the bound was active
 
 
 def test_obstacle_is_kept_clear():
