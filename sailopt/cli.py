@@ -889,6 +889,8 @@ def _cmd_mission(args: argparse.Namespace) -> int:
         f"tacks planned {report['planned_tacks']} sailed {report['sailed_tacks']}, gybes planned "
         f"{report['planned_gybes']} sailed {report['sailed_gybes']}"
     )
+    print(f"  route: {'refined' if report['refinement'] == 'accepted' else 'graph'} (graph route "
+          f"{report['graph_duration_s'] / 3600:.2f} h; refinement {report['refinement']})")
     print(
         f"  crosstrack max {report['max_crosstrack_m']:.1f} m ({report['max_crosstrack_manoeuvring_m']:.1f} m in "
         f"manoeuvres), no-go {report['no_go_s']:.0f} s, longest stall {report['longest_stall_s']:.0f} s, rudder "

@@ -55,6 +55,14 @@ def test_a_short_mission_reports_its_figures_and_writes_its_files(tmp_path, caps
     assert main(["mission", *SHORT, "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "mission reached: planned" in text and "tacks planned" in text and "x real time" in text
+    assert "  route: refined (graph route " in text or "  route: graph (graph route " in text
     for name in ("route.gpx", "track.gpx", "control_log.csv", "control_log.gains.toml", "mission_map.png",
                  "mission_timeseries.png"):
         assert (out / name).is_file(), name
+
+
+def test_no_refine_sails_the_graph_route(capsys):
+    assert main(["mission", *SHORT, "--no-refine", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["refinement"] == "off"
+    assert report["planned_duration_s"] == report["graph_duration_s"]

@@ -52,6 +52,8 @@ def test_the_default_mission_is_a_multi_leg_upwind_passage_through_a_wind_shift(
     ds = r.dataset
     assert r.reached
     assert len(r.legs) >= 3 and r.route.tacks >= 1
+    assert r.refinement == "accepted"  # the graph-and-refined route is sailed
+    assert r.planned_duration_s < r.graph_duration_s
     assert float(np.hypot(ds["v_long"].values[0], ds["v_lat"].values[0])) == 0.0  # from rest
     shift = (_wind_from_deg(ds, 0) - _wind_from_deg(ds, -1) + 180.0) % 360.0 - 180.0
     assert abs(shift) >= 45.0  # measured: the wind backs ~75° over the mission

@@ -105,7 +105,12 @@ class MissionResult:
     Parameters
     ----------
     route : sailopt.routing.route.Route
-        The planned route.
+        The planned route: the refinement's when it was accepted, else the graph route.
+    graph_duration_s : float
+        The graph route's ETA, s.
+    refinement : str
+        ``"accepted"``, or why the graph route is sailed (the refinement's reason; ``"off"``
+        when the routing options turn it off).
     origin : tuple of float
         (lat, lon) of the local NWU frame's origin (the start), degrees.
     leg_points : np.ndarray of int
@@ -144,6 +149,8 @@ class MissionResult:
     """
 
     route: Any
+    graph_duration_s: float
+    refinement: str
     origin: tuple[float, float]
     leg_points: np.ndarray
     waypoints_nwu: np.ndarray
@@ -223,6 +230,8 @@ class MissionResult:
             "sailed_duration_s": float(self.sailed_duration_s),
             "eta_error_s": float(self.eta_error_s),
             "eta_error_fraction": float(self.eta_error_fraction),
+            "graph_duration_s": float(self.graph_duration_s),
+            "refinement": self.refinement,
             "planned_arrival": format_utc(self.planned_arrival),
             "sailed_arrival": format_utc(self.sailed_arrival),
             "route_distance_m": float(self.route.distance_m),
@@ -242,6 +251,13 @@ class MissionResult:
             "speedup": float(self.speedup),
             "files": {k: str(v) for k, v in self.files.items()},
         }
+
+
+def _refinement(plan: Any) -> str:
+    """``"accepted"`` when ``plan`` sails its refined route, else the reason it does not (``"off"``: not run)."""
+    if plan.refinement is None:
+        return "off"
+    return "accepted" if plan.refinement.improved else plan.refinement.reason
 
 
 def _planned_manoeuvres(route: Any, kept: np.ndarray) -> np.ndarray:
@@ -407,6 +423,8 @@ def run_mission(
     manoeuvres = sailed_manoeuvres(ds)
     result = MissionResult(
         route=route,
+        graph_duration_s=float(plan.graph_route.duration_s),
+        refinement=_refinement(plan),
         origin=(lat0, lon0),
         leg_points=kept,
         waypoints_nwu=waypoints,
