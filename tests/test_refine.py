@@ -282,14 +282,15 @@ def test_wind_interpolant_reproduces_the_grid(biscay):
 @pytest.mark.parametrize("which", ["robotic", "class40"])
 def test_polar_interpolant_gradient_matches_finite_differences(which, request):
     polar = robotic_sailboat_polar() if which == "robotic" else request.getfixturevalue("class40")
-    speed, beat, run = polar_interpolant(polar)
+    speed = polar_interpolant(polar)
+    lower, upper = refine_mod._sailing_bounds(polar)
     rng = np.random.default_rng(1)
     for _ in range(30):
         x = np.array([rng.uniform(40.0, 320.0), rng.uniform(1.0, 0.9 * polar.tws_kn[-1])])
         np.testing.assert_allclose(casadi_jacobian(speed, x), central_difference(speed, x, np.array([1e-4, 1e-4])),
                                    rtol=1e-4, atol=1e-6)
         w = np.array([x[1]])
-        for fn in (beat, run):
+        for fn in (lower, upper):
             np.testing.assert_allclose(casadi_jacobian(fn, w), central_difference(fn, w, np.array([1e-5])),
                                        rtol=1e-4, atol=1e-5)
     # the spline goes through the table and is symmetric about dead downwind

@@ -104,7 +104,7 @@ def test_downwind_passage_with_a_cut_dead_run_is_refined(gfs, course_polar, sail
 @given(lowest=st.floats(0.0, 70.0), highest=st.floats(140.0, 179.9), seed=st.integers(0, 2**16))
 def test_cut_polar_spline_follows_the_table_inside_the_program_bounds(course_polar, lowest, highest, seed):
     polar = cut_polar(course_polar, lowest, highest)
-    speed = polar_interpolant(polar)[0]
+    speed = polar_interpolant(polar)
     lower, upper = refine_mod._sailing_bounds(polar)
     columns = polar.tws_kn[1:]  # the bounds go through their values at the columns: EDGE_MARGIN_DEG inside the
     # range with speed, which the steps of the cut widen by 0.001°

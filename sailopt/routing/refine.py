@@ -559,8 +559,8 @@ def _range_edges(polar: Any, tws_kn: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return np.where(some, low, 0.0), np.where(some, high, 180.0)
 
 
-def polar_interpolant(polar: Any) -> tuple[Any, Any, Any]:
-    """Cubic B-splines of the polar and of its best-VMG angles, as CasADi Functions.
+def polar_interpolant(polar: Any) -> Any:
+    """Cubic B-spline of the polar, as a CasADi Function.
 
     The boat speed spline interpolates the polar (with :meth:`Polar.speed_kn`'s rules) at its
     table rows from a little below its lowest beat angle up to 180° (and
@@ -579,13 +579,8 @@ def polar_interpolant(polar: Any) -> tuple[Any, Any, Any]:
 
     Returns
     -------
-    speed : casadi.Function
+    casadi.Function
         ``speed([twa_deg, tws_kn]) -> bsp_kn`` for TWA in [0, 360] (symmetric about 180°).
-    beat : casadi.Function
-        ``beat(tws_kn) -> twa_deg``, best upwind VMG angle (held below the first and above the
-        last TWS column).
-    run : casadi.Function
-        ``run(tws_kn) -> twa_deg``, best downwind VMG angle (held likewise).
     """
     import casadi as ca
 
@@ -608,11 +603,7 @@ def polar_interpolant(polar: Any) -> tuple[Any, Any, Any]:
     values = np.vstack([below_values, table, table[-2::-1], below_values[::-1]])
     table_fn = _bspline("sailopt_polar_table", [grid, tws_axis], values[:, :, None])
     q = ca.MX.sym("q", 2)
-    speed = ca.Function("sailopt_polar", [q], [table_fn(ca.vertcat(q[0], ca.fmin(ca.fmax(q[1], 0.0), tws[-1])))])
-    positive = cols[cols > 0]
-    beat = _column_spline("beat", polar.beat_angle_deg(positive), positive, step)
-    run = _column_spline("run", polar.run_angle_deg(positive), positive, step)
-    return speed, beat, run
+    return ca.Function("sailopt_polar", [q], [table_fn(ca.vertcat(q[0], ca.fmin(ca.fmax(q[1], 0.0), tws[-1])))])
 
 
 def _column_spline(name: str, values: np.ndarray, positive: np.ndarray, step: float) -> Any:
@@ -635,9 +626,9 @@ def _sailing_bounds(polar: Any) -> tuple[Any, Any]:
     :data:`EDGE_MARGIN_DEG` to the smallest TWA with speed; ``upper(tws)``: the run angle plus
     :data:`RUN_MARGIN_DEG`, at most :data:`MAX_TWA_DEG`, and no closer than
     :data:`EDGE_MARGIN_DEG` to the largest TWA with speed when that is short of 180°
-    (:func:`_range_edges`). Per TWS column, splined as :func:`polar_interpolant`'s best-VMG
-    angles (between two columns a bilinear polar sails wherever either column does, so the
-    interpolated edges lie inside its range).
+    (:func:`_range_edges`). Per TWS column, cubic B-splines through the columns' values
+    (:func:`_column_spline`; between two columns a bilinear polar sails wherever either column
+    does, so the interpolated edges lie inside its range).
     """
     import casadi as ca
 
@@ -1365,7 +1356,7 @@ def _program(start: Route, area: _Area, polar: Any, cfg: _Settings) -> _Program:
     import casadi as ca
 
     boat = cfg.conditions.boat_polar(polar)
-    speed_fn = polar_interpolant(boat)[0]
+    speed_fn = polar_interpolant(boat)
     lower_fn, upper_fn = _sailing_bounds(boat)
     pieces = _pieces(start, cfg)
     piece_fn, length_fn = _piece_functions(area.wind_fn, speed_fn, lower_fn, upper_fn, cfg.piece_m, area.model)
