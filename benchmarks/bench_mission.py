@@ -54,6 +54,13 @@ def in_process() -> tuple[object, float]:
     return result, time.perf_counter() - start
 
 
+def _route_source(report: dict) -> str:
+    """Which route the mission sails: the refined one (with the graph route's ETA), or the graph route and why."""
+    if report["refinement"] == "accepted":
+        return f"the refined route; the graph route's {report['graph_duration_s'] / 3600:.2f} h"
+    return f"the graph route; refinement: {report['refinement']}"
+
+
 def table(report: dict, cli_wall_s: float, result: object, mission_wall_s: float) -> str:
     """The markdown tables: the targets, then the legs."""
     corridor = MISSION_PLANNER_PARAMS.corridor_half_width_m
@@ -74,7 +81,7 @@ def table(report: dict, cli_wall_s: float, result: object, mission_wall_s: float
     caption = (
         f"Default mission ({SAMPLE_MISSION_START} -> {SAMPLE_MISSION_GOAL}, departing {SAMPLE_MISSION_DEPART} UTC, "
         f"real GFS sample): planned {report['planned_duration_s'] / 3600:.2f} h over "
-        f"{report['route_distance_m'] / 1000:.1f} km, sailed {report['sailed_duration_s'] / 3600:.2f} h; "
+        f"{report['route_distance_m'] / 1000:.1f} km ({_route_source(report)}), sailed {report['sailed_duration_s'] / 3600:.2f} h; "
         f"tacks planned {report['planned_tacks']}, sailed {report['sailed_tacks']}; gybes planned "
         f"{report['planned_gybes']}, sailed {report['sailed_gybes']}; {report['no_go_s']:.0f} s in the no-go zone; "
         f"rudder RMS {report['rudder_rms_deg']:.1f}°, mean rate {report['rudder_rate_deg_s']:.2f}°/s. "
