@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sailopt.closed_loop import run_scenario
@@ -138,6 +138,8 @@ def test_a_velocity_jump_is_rejected_once_then_accepted():
 
 @settings(max_examples=100, deadline=None)
 @given(m=sane, name=st.sampled_from(["psi", "gamma_r", "phi"]), turns=st.integers(-10_000, 10_000))
+@example(m={"psi": 2.0, "omega": 0.0, "v_north": 0.0, "v_west": 0.05, "phi": 0.0, "gamma_r": 0.0, "omega_r": 0.0},
+         name="psi", turns=1)  # |v| = v_min exactly: LOW_SPEED flipped on the body-frame rounding (CI)
 def test_angles_are_wrapped_before_use(m, name, turns):
     a, b = SymbolicController(), SymbolicController()
     da, sa, diag_a = a.step(m)

@@ -403,7 +403,8 @@ def step_function() -> ca.Function:
     speed = ca.sqrt(v_long**2 + v_lat**2)
 
     status_nominal = (
-        ControlStatus.LOW_SPEED * (v_long**2 + v_lat**2 < g["v_min"] ** 2)
+        # the measured components, not the body frame's: the same bits for psi and psi + 2 pi k
+        ControlStatus.LOW_SPEED * (m["v_north"] ** 2 + m["v_west"] ** 2 < g["v_min"] ** 2)
         + ControlStatus.CHI_CLIPPED * (ca.fabs(chi_raw) > CHI_MAX)
         + ControlStatus.RUDDER_SATURATED * ca.logic_or(sat_high, sat_low)
         + ControlStatus.EPS_SATURATED * (one_plus_cos < g["eps"])
