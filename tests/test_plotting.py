@@ -593,3 +593,10 @@ def test_the_core_never_imports_plotting():
                  if "sailopt.plotting" in path.read_text(encoding="utf-8")
                  or "import matplotlib" in path.read_text(encoding="utf-8")]
     assert offenders == []
+
+
+@pytest.mark.parametrize(("n", "text"), [(0, "0 tacks"), (1, "1 tack"), (2, "2 tacks")])
+def test_titles_count_in_the_singular_for_one(n, text):
+    from sailopt.plotting._figure import counted
+
+    assert counted(n, "tack") == text

@@ -55,3 +55,8 @@ def check_axes(ax: Any, projection: str = "rectilinear") -> None:
         raise ArgumentError(f"ax must be a matplotlib Axes, got {type(ax).__name__}")
     if ax.name != projection:
         raise ArgumentError(f"ax must have projection {projection!r}, got {ax.name!r}")
+
+
+def counted(n: int, noun: str) -> str:
+    """``"1 tack"``, ``"3 tacks"``: a count and its noun, plural unless one (titles)."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"

@@ -17,7 +17,7 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from sailopt.errors import ArgumentError
 from sailopt.frames import true_wind_angle
-from sailopt.plotting._figure import check_axes, finish, new_figure, root_figure, target_figure
+from sailopt.plotting._figure import check_axes, counted, finish, new_figure, root_figure, target_figure
 from sailopt.units import KNOT_MS, ms_to_kn, wrap_180
 
 if TYPE_CHECKING:
@@ -212,8 +212,8 @@ def plot_mission_timeseries(result: MissionResult, *, polar: Polar | None = None
     kinds = [m.kind for m in result.manoeuvres]
     legs = len(result.legs)
     fig.suptitle(
-        f"sailed {result.sailed_duration_s / 3600:.2f} h over {legs} leg{'' if legs == 1 else 's'}, "
-        f"{kinds.count('tack')} tacks, {kinds.count('gybe')} gybes"
+        f"sailed {result.sailed_duration_s / 3600:.2f} h over {counted(legs, 'leg')}, "
+        f"{counted(kinds.count('tack'), 'tack')}, {counted(kinds.count('gybe'), 'gybe')}"
         f"{'' if result.reached else ' (goal not reached)'}",
         fontsize=10,
     )

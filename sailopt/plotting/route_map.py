@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import FuncFormatter
 
-from sailopt.plotting._figure import check_axes, new_figure, root_figure
+from sailopt.plotting._figure import check_axes, counted, new_figure, root_figure
 from sailopt.routing.route import Route
 from sailopt.timeutil import format_utc
 from sailopt.units import KNOT_MS, wrap_180, wrap_360
@@ -114,8 +114,8 @@ def plot_route_map(
         _draw_currents(ax, currents, route.depart, shift, (lat_min, lat_max, lon_min, lon_max), right=wind_key)
     _draw_route(ax, route, shift)
     ax.set_title(title if title is not None else (
-        f"{route.duration_s / 3600:.1f} h, {route.distance_m / 1852:.1f} nm, {route.tacks} tacks, "
-        f"{route.gybes} gybes; departure {format_utc(route.depart)}"
+        f"{route.duration_s / 3600:.1f} h, {route.distance_m / 1852:.1f} nm, {counted(route.tacks, 'tack')}, "
+        f"{counted(route.gybes, 'gybe')}; departure {format_utc(route.depart)}"
     ), fontsize=10)
     fig = root_figure(ax.figure)
     if own:
