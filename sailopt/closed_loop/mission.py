@@ -218,7 +218,8 @@ class MissionResult:
         Returns
         -------
         dict
-            Durations (s), arrivals (ISO 8601 UTC), distances and crosstrack (m), tacks and
+            Durations (s; the graph route's too, and ``refinement``: which route is sailed),
+            arrivals (ISO 8601 UTC), distances and crosstrack (m), tacks and
             gybes planned and sailed, the legs (:meth:`LegStats.to_dict`), the sailing figures
             (:meth:`SailingStats.to_dict`), the bad-sample counts, the speed-up and the files
             (paths as strings).
