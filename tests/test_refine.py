@@ -304,3 +304,18 @@ def test_refine_module_has_no_print():
     import inspect
 
     assert "print(" not in inspect.getsource(refine_mod)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known: with PIECE_STRETCH = 1 IPOPT stops at its 600 iterations on this "
+                   "route and the graph route is kept (refine.PIECE_STRETCH gives the measured trade-off)")
+def test_the_default_route_is_refined_and_sails_faster(repo_root, sails_as_claimed):
+    # `sailopt route` with no arguments: the shipped real GFS sample, 93.6 h on the graph route
+    from sailopt.cli import SAMPLE_FORECAST, SAMPLE_GOAL, SAMPLE_START
+
+    wind = open_forecast([repo_root / SAMPLE_FORECAST])
+    polar = robotic_sailboat_polar()
+    plan = plan_route(wind, polar, [SAMPLE_START, SAMPLE_GOAL], wind.time[0])
+    assert plan.refinement.improved, plan.refinement.reason
+    check = sails_as_claimed(plan.route, wind, polar)
+    assert check.duration_s < plan.refinement.solver_stats["check_graph_s"]

@@ -81,8 +81,8 @@ def test_no_refined_leg_outlasts_the_pieces_it_was_cut_into(gfs, course_polar):
     assert refined.n_waypoints == graph.n_waypoints  # roadmap edges are far shorter than a piece: no leg cut
     piece_s, dense_s = refine_mod._program_piece_s(gfs), piece_limits(gfs)[1]
     start = under_way_s(graph)
-    allowed = np.maximum(np.maximum(1, np.ceil(start / piece_s)) * piece_s,
-                         np.maximum(1, np.ceil(start / dense_s)) * dense_s)
+    allowed = refine_mod.PIECE_STRETCH * np.maximum(np.maximum(1, np.ceil(start / piece_s)) * piece_s,
+                                                    np.maximum(1, np.ceil(start / dense_s)) * dense_s)
     ratio = under_way_s(refined) / allowed
     # the bound holds for the program's times; the physics sails a leg within a few % of them (here 3.4% at most)
     assert ratio.max() <= 1.05, (ratio.max(), int(np.argmax(ratio)))

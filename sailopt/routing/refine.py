@@ -39,12 +39,13 @@ Constraints
       :data:`EDGE_MARGIN_DEG` inside the TWAs the polar has speed at (:func:`_sailing_bounds`),
       which also keeps the tack side ``s_k``: a leg the wind would turn into the no-go zone while
       the boat sails it cannot be chosen;
-    * duration of every piece: ``0 <= tau_{j+1} - tau_j <=`` the piece duration its leg was cut
-      with (its value on the starting route when that is longer), so that the wind at a piece's
-      middle stands for the wind along it. Without it a one-piece leg of a few minutes on the
-      graph route grew into one of hours (the legs are bounded only by ``max_piece_m``), sampled
-      at its middle alone: on an upwind passage through a front (the wind backing 70° in 6 h)
-      every refined route had a leg whose start the wind had turned into the no-go zone;
+    * duration of every piece: ``0 <= tau_{j+1} - tau_j <=`` :data:`PIECE_STRETCH` times the
+      piece duration its leg was cut with (its value on the starting route when that is longer),
+      so that the wind at a piece's middle stands for the wind along it. Without it a one-piece
+      leg of a few minutes on the graph route grew into one of hours (the legs are bounded only
+      by ``max_piece_m``), sampled at its middle alone: on an upwind passage through a front (the
+      wind backing 70° in 6 h) every refined route had a leg whose start the wind had turned into
+      the no-go zone;
     * ``min_leg_m <= L_k <= (1 - 1e-3) max_piece_m``, so the evaluator never splits a refined
       leg (the margin covers IPOPT's constraint tolerance);
     * land and obstacles: at points spaced ``sample_step_m`` along every leg that can reach
@@ -1320,7 +1321,8 @@ class _Program:
     ``lbg``, ``ubg`` the constraint blocks (piece dynamics, beat margins, run margins, leg
     lengths, then the sailing conditions' blocks of :func:`_conditions_piece`, one row per
     piece each) and their bounds; ``pieces`` the cut of the legs; ``spans`` every piece's
-    duration over its ``pieces.span_h`` (kept in [0, 1] by :func:`_solve_program`). With currents, ``n_drift``
+    duration over its ``pieces.span_h`` (kept in [0, :data:`PIECE_STRETCH`] by
+    :func:`_solve_program`). With currents, ``n_drift``
     drift angles (one per piece, over 90°, in [-1, 1]) follow the longitudes among the
     variables, and the first conditions' block is the current triangle (an equality).
     """
@@ -1572,12 +1574,12 @@ def _solve_program(program: _Program, clearance: _Constraints | None, area: _Are
         for block, values in enumerate(np.split(rows.ravel(), len(program.g) - 4), start=4):
             if np.all(np.isinf(ubg[block])):
                 lbg[block] = np.minimum(lbg[block], values)
-    # every piece within the duration its leg was cut with: its middle's wind must stand for the
-    # wind along it (a one-piece leg stretched over hours misses a front's turn into the no-go zone)
+    # every piece within PIECE_STRETCH times the duration its leg was cut with: its middle's wind must
+    # stand for the wind along it (a one-piece leg stretched over hours misses a front's turn into the no-go zone)
     spans = np.asarray(ca.Function("sailopt_start_spans", [program.x], [program.spans])(x0)).ravel()
     g_parts = [*program.g, program.spans]
     lbg.append(np.zeros(n_p))
-    ubg.append(np.maximum(1.0, spans))
+    ubg.append(np.maximum(PIECE_STRETCH, spans))
     if clearance is not None:
         g_parts.append(clearance.g)
         lbg.append(clearance.lb)
@@ -1623,9 +1625,9 @@ class _Pieces:
     """How the program cuts the legs into pieces (the route physics' pieces, fixed in number).
 
     ``count[k]`` pieces for leg ``k``; per piece, its ``leg``, the fractions ``frac_a`` ..
-    ``frac_b`` of the leg it covers and the longest time it may take, ``span_h`` (h: the piece
-    duration its leg was cut with); ``inner_times_h`` the starting values of the piece times
-    inside the legs (h after departure, leg by leg).
+    ``frac_b`` of the leg it covers and the piece duration its leg was cut with, ``span_h`` (h; the
+    program lets it take up to :data:`PIECE_STRETCH` times that); ``inner_times_h`` the starting
+    values of the piece times inside the legs (h after departure, leg by leg).
     """
 
     count: np.ndarray
@@ -1647,6 +1649,16 @@ leg leaves the refined route 0.13% slower than pieces of 10 min, two pieces 0.00
 the cost (2.5 s against 78 s: the program's cost grows with its pieces' wind spline calls). On
 the 1050 nm GFS passage Ushant -> Madeira (fronts) two pieces per step were not faster in the
 physics than the graph route, four gained 0.64% in 9 s."""
+
+
+PIECE_STRETCH = 1.0
+"""How many times the duration its leg was cut with a program piece may last. A trade-off, measured
+(one run each): with 1, six upwind and downwind passages through the front of the mission's
+forecast (course polar) are all refined, 2-8% faster, but the shipped sample's default route
+(93.6 h, robotic polar) is not (IPOPT stops at its 600 iterations, 1.0% slower than the graph
+route); with 2 (a quarter-step piece may span half a step) that route gains 1.13%, but the
+uniform-wind circle-obstacle case of tests/test_refine.py is not refined (0.3% slower, where 1
+gains 2.3%); unbounded, four of the six passages are refined into legs the physics cannot sail."""
 
 
 def _program_piece_s(wind: Any, currents: Any = None) -> float:
