@@ -17,6 +17,7 @@ Usage: python benchmarks/bench_refine.py [--nodes N] [--seeds K] [--plot DIR] [-
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from sailopt.routing.refine import refine_route
 from sailopt.weather import WindField, open_forecast
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared" / "data"
+SHARED = Path(os.environ.get("SAILOPT_SHARED_DATA", REPO.parent / "shared" / "data"))
 SAMPLE_GRIB = REPO / "weather_samples" / "gfs-synthetic-biscay-0p25.grb2"
 REAL_GRIB = SHARED / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2"
 CLASS40 = SHARED / "polars" / "opencpn" / "Class_40.pol"

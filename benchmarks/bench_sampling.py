@@ -11,6 +11,7 @@ Usage: python benchmarks/bench_sampling.py [--points N] [--loop-points N] [--gri
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from sailopt.units import kn_to_ms
 from sailopt.weather import open_forecast
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_GRIB = REPO.parent / "shared" / "data" / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2"
+DEFAULT_GRIB = Path(os.environ.get("SAILOPT_SHARED_DATA", REPO.parent / "shared" / "data")) / "grib" / "gfs-0p25-ne-atlantic-2026030406.grb2"
 SAMPLE_GRIB = REPO / "weather_samples" / "gfs-synthetic-biscay-0p25.grb2"
 
 
